@@ -1,21 +1,27 @@
-"""The short-lived node of every graph command, and lookups in the ROS graph.
+"""The nodes a graph command asks: the daemon's, or a short-lived one of its own.
 
-ros2cli's `DirectNode` without a daemon: each command creates a hidden node
-`_ros2cli_<pid>`, spins it for `--spin-time` seconds (0.5 s by default) so that discovery
-can happen, then answers from the graph. Commands that look for something named (a node, a
-topic) do not spin a fixed time: they poll the graph until it is there, for at most
-`--spin-time` plus a grace of 2.5 s (when the first announcements are missed, discovery
-waits for the next periodic one, every 3 s with Fast DDS), so they answer as soon as they
-can and give up after a bounded time.
+As ros2cli's `NodeStrategy` (here `graph_node`): when the daemon of the domain is running,
+a command asks it (api/daemon.py), whose node has been discovering the graph since it
+started; when it is not, the command starts it for the next commands (detached) and, like
+`--no-daemon`, uses a `DirectNode`: a hidden node `_ros2cli_<pid>` spun for `--spin-time`
+seconds (0.5 s by default) so that discovery can happen. Commands that look for something
+named (a node, a topic) ask the daemon first and then their own node, polling until it is
+there for at most `--spin-time` plus a grace of 2.5 s (when the first announcements are
+missed, discovery waits for the next periodic one, every 3 s with Fast DDS), so they
+answer as soon as they can and give up after a bounded time.
 """
 
 import os
 import time
 
 import rclpy
+from rclpy.action.graph import get_action_client_names_and_types_by_node
+from rclpy.action.graph import get_action_server_names_and_types_by_node
 from rclpy.node import HIDDEN_NODE_PREFIX
 from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from cyl_arm_ros2.api import daemon
 
 
 NODE_NAME_PREFIX = HIDDEN_NODE_PREFIX + 'ros2cli'
@@ -25,7 +31,7 @@ POLL_PERIOD = 0.05
 
 
 def add_arguments(parser):
-    """The options of ros2cli's node strategy (`--no-daemon` is accepted: there is none)."""
+    """The options of ros2cli's node strategy."""
     parser.add_argument(
         '--spin-time', type=float, default=DEFAULT_SPIN_TIME,
         help='Spin time in seconds to wait for discovery (only applies when not using an '
@@ -72,6 +78,12 @@ class DirectNode:
                 break
             rclpy.spin_once(self.node, timeout_sec=min(remaining, POLL_PERIOD))
 
+    def get_action_server_names_and_types_by_node(self, name, namespace):
+        return get_action_server_names_and_types_by_node(self.node, name, namespace)
+
+    def get_action_client_names_and_types_by_node(self, name, namespace):
+        return get_action_client_names_and_types_by_node(self.node, name, namespace)
+
     def wait_for(self, predicate, timeout):
         """Spin until `predicate()` is true or `timeout` seconds pass; returns its last value."""
         deadline = time.monotonic() + timeout
@@ -80,6 +92,45 @@ class DirectNode:
             if value or time.monotonic() >= deadline or not rclpy.ok():
                 return value
             rclpy.spin_once(self.node, timeout_sec=POLL_PERIOD)
+
+
+_spawned = []
+
+
+def running_daemon(args):
+    """The daemon's node if it may be used and runs; starts it (for later) if absent."""
+    if getattr(args, 'no_daemon', False):
+        return None
+    state = daemon.daemon_state()
+    if state == 'running':
+        return daemon.DaemonNode()
+    if state == 'absent' and not _spawned:
+        daemon.spawn_daemon()
+        _spawned.append(True)  # once per command: it takes a moment to take the port
+    return None
+
+
+def graph_node(args, spin_time=None):
+    """The daemon's node when it runs, else a DirectNode: ros2cli's `NodeStrategy`."""
+    node = running_daemon(args)
+    return node if node is not None else DirectNode(args, spin_time=spin_time)
+
+
+def ask_daemon_first(args, direct, predicate, timeout):
+    """`predicate(node)` polled on the daemon's graph, then on `direct`'s own.
+
+    The daemon has the longer view: when it is running, it is given `timeout` and the
+    command's own node only one more `--spin-time` (it may see what the daemon cannot,
+    e.g. a daemon of a different discovery range).
+    """
+    node = running_daemon(args)
+    if node is not None:
+        with node:
+            value = node.wait_for(lambda: predicate(node), timeout)
+        if value:
+            return value
+        timeout = getattr(args, 'spin_time', DEFAULT_SPIN_TIME)
+    return direct.wait_for(lambda: predicate(direct), timeout)
 
 
 def lookup_timeout(args):
@@ -112,7 +163,7 @@ def node_names(node, include_hidden=False):
 def wait_for_node(node, node_name, include_hidden=False, timeout=1.0):
     """True once `node_name` (absolute) is in the graph, False after `timeout` seconds."""
     return bool(node.wait_for(
-        lambda: node_name in node_names(node.node, include_hidden), timeout))
+        lambda: node_name in node_names(node, include_hidden), timeout))
 
 
 def is_hidden_name(name):

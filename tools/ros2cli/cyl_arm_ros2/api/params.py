@@ -12,7 +12,9 @@ import yaml
 from cyl_arm_ros2.api import node as graph
 
 
-SERVICE_WAIT = 5.0  # seconds for the parameter services to appear, as ros2param
+# seconds for the command's own node to discover the parameter services of a node the
+# graph has: Fast DDS may wait for the next periodic announcement, 3 s later
+SERVICE_WAIT = 10.0
 CALL_TIMEOUT = 10.0  # seconds for an answer once they are there
 
 TYPE_STRINGS = {
@@ -48,12 +50,15 @@ def add_node_arguments(parser, *, node_optional=False):
 def find_node(node, args):
     """The absolute name of `args.node_name` once it is in the graph, None if it is not.
 
-    ros2param waits `--timeout` seconds on a daemon that already knows the graph; with no
-    daemon, discovery itself can take longer, so the wait is at least the discovery grace.
+    Asked of the daemon first, then of the command's own `node`. ros2param waits
+    `--timeout` seconds on a daemon that already knows the graph; with no daemon, discovery
+    itself can take longer, so the wait is at least the discovery grace.
     """
     name = graph.absolute_node_name(args.node_name)
     timeout = args.spin_time + max(args.timeout, graph.DISCOVERY_GRACE)
-    if graph.wait_for_node(node, name, args.include_hidden_nodes, timeout):
+    if graph.ask_daemon_first(
+            args, node, lambda n: name in graph.node_names(n, args.include_hidden_nodes),
+            timeout):
         return name
     return None
 

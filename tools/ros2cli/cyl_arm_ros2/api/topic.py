@@ -10,6 +10,7 @@ from rclpy.expand_topic_name import expand_topic_name
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from cyl_arm_ros2.api.message import get_message
+from cyl_arm_ros2.api.node import ask_daemon_first
 from cyl_arm_ros2.api.node import topic_names_and_types
 
 
@@ -38,13 +39,14 @@ def _message_class(node, topic_name):
         raise RuntimeError(f"The message type '{message_type}' is invalid") from None
 
 
-def message_class(node, topic_name, timeout, *, blocking=False):
+def message_class(args, node, topic_name, timeout, *, blocking=False):
     """The class of the messages on `topic_name`, None if it is not in the graph.
 
-    Polls the graph for up to `timeout` seconds, then warns as ros2topic does; `blocking`
-    then keeps polling until the topic appears (or the command is interrupted).
+    Polls the daemon's graph, then the graph of the command's own `node`, for up to
+    `timeout` seconds, then warns as ros2topic does; `blocking` then keeps polling (on
+    `node`) until the topic appears (or the command is interrupted).
     """
-    found = node.wait_for(lambda: _message_class(node, topic_name), timeout)
+    found = ask_daemon_first(args, node, lambda n: _message_class(n, topic_name), timeout)
     if found:
         return found
     print(f'WARNING: topic [{topic_name}] does not appear to be published yet')

@@ -2,9 +2,6 @@
 
 import sys
 
-from rclpy.action.graph import get_action_client_names_and_types_by_node
-from rclpy.action.graph import get_action_server_names_and_types_by_node
-
 from cyl_arm_ros2.api import node as graph
 
 
@@ -30,7 +27,7 @@ def _print_section(title, names_and_types, include_hidden):
 
 
 def main(args):
-    with graph.DirectNode(args, spin_time=0.0) as node:
+    with graph.graph_node(args, spin_time=0.0) as node:
         if graph.wait_for_node(node, args.node_name, args.include_hidden,
                                graph.lookup_timeout(args)):
             node.spin_for(args.spin_time / 5)  # its endpoints, just discovered
@@ -48,9 +45,9 @@ def main(args):
             ('Service Servers', node.get_service_names_and_types_by_node(name, namespace)),
             ('Service Clients', node.get_client_names_and_types_by_node(name, namespace)),
             ('Action Servers',
-             get_action_server_names_and_types_by_node(node.node, name, namespace)),
+             node.get_action_server_names_and_types_by_node(name, namespace)),
             ('Action Clients',
-             get_action_client_names_and_types_by_node(node.node, name, namespace)),
+             node.get_action_client_names_and_types_by_node(name, namespace)),
         ]
         print(args.node_name)
         for title, names_and_types in sections:

@@ -18,7 +18,7 @@ def add_arguments(parser):
 
 
 def main(args):
-    with graph.DirectNode(args) as node:
+    with graph.graph_node(args) as node:
         names = graph.node_names(node, include_hidden=args.all)
     if args.count_nodes:
         print(len(names))

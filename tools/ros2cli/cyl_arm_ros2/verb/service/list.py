@@ -20,7 +20,7 @@ def add_arguments(parser):
 
 
 def main(args):
-    with graph.DirectNode(args) as node:
+    with graph.graph_node(args) as node:
         services = graph.service_names_and_types(
             node, include_hidden=args.include_hidden_services)
     if args.count_services:

@@ -131,7 +131,8 @@ def main(args):
     printer = _Printer(args)
     with graph.DirectNode(args, spin_time=0.0) as node:
         if args.message_type is None:
-            message_type = message_class(node, args.topic_name, graph.lookup_timeout(args))
+            message_type = message_class(args, node, args.topic_name,
+                                         graph.lookup_timeout(args))
         else:
             try:
                 message_type = get_message(args.message_type)
@@ -139,10 +140,15 @@ def main(args):
                 raise RuntimeError('The passed message type is invalid') from None
         if message_type is None:
             raise RuntimeError('Could not determine the type for the passed topic')
-        if args.message_type is not None:
-            # the QoS adapts to the publishers: give them the discovery time to show up
+        # the QoS adapts to the publishers: the daemon knows them, the command's own node
+        # is given the discovery time to see them
+        daemon_node = graph.running_daemon(args)
+        if daemon_node is None:
             node.wait_for(lambda: node.count_publishers(args.topic_name), args.spin_time)
-        qos_profile = subscription_profile(node, args.topic_name, args)
+            qos_profile = subscription_profile(node, args.topic_name, args)
+        else:
+            with daemon_node:
+                qos_profile = subscription_profile(daemon_node, args.topic_name, args)
         callbacks = None
         if not args.no_lost_messages:
             callbacks = SubscriptionEventCallbacks(message_lost=_message_lost)

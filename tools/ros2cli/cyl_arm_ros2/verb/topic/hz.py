@@ -114,7 +114,8 @@ def main(args):
         code = compile(args.filter_expr, '<filter>', 'eval')
         filter_fn = lambda m: eval(code, {}, {'m': m})  # noqa: E731
     with graph.DirectNode(args, spin_time=0.0) as node:
-        message_type = message_class(node, args.topic_name, args.spin_time, blocking=True)
+        message_type = message_class(args, node, args.topic_name, args.spin_time,
+                                     blocking=True)
         if message_type is None:  # interrupted while waiting
             return 0
         clock = Clock(clock_type=ClockType.SYSTEM_TIME) if args.use_wtime else node.get_clock()

@@ -19,7 +19,7 @@ def add_arguments(parser):
 
 def main(args):
     name = args.topic_name
-    with graph.DirectNode(args, spin_time=0.0) as node:
+    with graph.graph_node(args, spin_time=0.0) as node:
         node.wait_for(lambda: name in dict(graph.topic_names_and_types(node, True)),
                       graph.lookup_timeout(args))
         node.spin_for(args.spin_time / 5)  # the other endpoints of a topic just found

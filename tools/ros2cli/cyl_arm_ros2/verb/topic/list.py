@@ -30,7 +30,7 @@ def _print_verbose(topics, publishers):
 
 
 def main(args):
-    with graph.DirectNode(args) as node:
+    with graph.graph_node(args) as node:
         topics = [(name, types, node.count_publishers(name), node.count_subscribers(name))
                   for name, types in graph.topic_names_and_types(
                       node, include_hidden=args.include_hidden_topics)]

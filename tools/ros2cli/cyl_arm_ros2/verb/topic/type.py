@@ -13,7 +13,7 @@ def add_arguments(parser):
 
 
 def main(args):
-    with graph.DirectNode(args, spin_time=0.0) as node:
+    with graph.graph_node(args, spin_time=0.0) as node:
         node.wait_for(
             lambda: args.topic_name in dict(graph.topic_names_and_types(node, True)),
             graph.lookup_timeout(args))

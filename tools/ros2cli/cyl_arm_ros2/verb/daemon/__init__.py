@@ -1,0 +1,1 @@
+"""Verbs of `ros2 daemon`, one module each."""
