@@ -7,9 +7,11 @@ JointGroupEffortController), serves `sim/reset` (std_srvs/Trigger), and publishe
 `publish_clock` is true. All names are relative: `-r __ns:=/w1` makes a worker.
 
 Modes: `lockstep` — each command advances exactly one control period, then the next state is
-published (`joint_states` is transient-local with depth 1, so a controller that starts late
-still receives the current state exactly once); `realtime` — a wall-clock timer advances the
-plant with the latest command held.
+published (`joint_states` is transient local with a history of 1000 states, so a controller
+that starts late still receives the current state and a slow recorder loses none);
+`realtime` — a wall-clock timer advances the plant with the latest command held
+(`joint_states` is reliable, volatile, keep-last 10, as ros2_control's
+joint_state_broadcaster). The QoS by mode: cyl_arm_sim.qos.
 """
 
 import math
@@ -33,6 +35,7 @@ from std_srvs.srv import Trigger
 from cyl_arm_sim.integrator import disturbance_row
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.model import PlantParams
+from cyl_arm_sim.qos import STATE_QOS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import DONE
@@ -46,12 +49,6 @@ MODES = ('lockstep', 'realtime')
 # The fastest a Python timer usually keeps; shorter control periods are caught up per tick.
 MIN_TIMER_PERIOD = 1e-3
 
-# joint_states keeps a deep history: a reliable writer can only resend what it still holds,
-# so with depth 1 a reader slower than the lockstep loop (a recorder, the optimizer on a
-# loaded machine) lost states. Transient-local: a late controller still gets the current
-# state (its depth-1 subscription keeps only the newest; older answers are ignored by stamp).
-STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -89,7 +86,8 @@ class SimNode(Node):
         Simulator(self.sim.config).step([0.0, 0.0, 0.0])
         self.mode = self.get_parameter('mode').value
 
-        self.state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self.state_publisher = None
+        self._state_publisher_for_mode()
         self.status_publisher = self.create_publisher(DiagnosticStatus, 'sim/status',
                                                        STATUS_QOS)
         self.clock_publisher = None
@@ -208,7 +206,17 @@ class SimNode(Node):
         self.sim.configure(self._config_from_parameters())
         if any(p.name in ('mode', 'control_period') for p in parameters):
             self.mode = self.get_parameter('mode').value
+            self._state_publisher_for_mode()
             self._start_mode()
+
+    def _state_publisher_for_mode(self):
+        """joint_states with the QoS of the mode (cyl_arm_sim.qos): a new writer on a change."""
+        qos = STATE_QOS[self.mode]
+        if self.state_publisher is not None:
+            if self.state_publisher.qos_profile == qos:
+                return
+            self.destroy_publisher(self.state_publisher)
+        self.state_publisher = self.create_publisher(JointState, 'joint_states', qos)
 
     # -- stepping ----------------------------------------------------------------------------
     def _start_mode(self):

@@ -20,6 +20,7 @@ import time
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
@@ -29,6 +30,7 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from cyl_arm_sim.model import PlantParams
+from cyl_arm_sim.qos import CONTROLLER_STATE_QOS
 from cyl_arm_sim.spin import run_node
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ControllerConfig
@@ -45,8 +47,6 @@ from cyl_arm_smc.reference import Sine
 
 JOINT_NAMES = ['theta1', 'q2', 'q3']
 DEFAULT_GENES = (20.0, 1.0, 20.0, 1.0, 20.0, 1.0, 50.0, 50.0, 50.0)  # conventional_smc
-STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_DEPTH = 100  # recorders are slower than the loop; a writer resends only what it keeps
 NOMINAL = ('m1', 'm2', 'm3', 'I1', 'g')
@@ -105,8 +105,8 @@ class SmcNode(Node):
                                                        DIAGNOSTICS_DEPTH)
         self.surface_publisher = self.create_publisher(JointState, 'smc/sliding_surface',
                                                        DIAGNOSTICS_DEPTH)
-        self.state_subscription = self.create_subscription(
-            JointState, 'joint_states', self.joint_state_callback, STATE_QOS)
+        self.state_subscription = None
+        self._subscribe_states(DurabilityPolicy.TRANSIENT_LOCAL)
         self.get_logger().info(f'{self.controller.config.law} controller, gains '
                                + ', '.join(f'{n}={v:g}' for n, v in
                                            zip(GENE_NAMES, self.controller.config.genes)))
@@ -161,6 +161,24 @@ class SmcNode(Node):
         self.controller = Controller(self._values())
 
     # -- control -------------------------------------------------------------------------------
+    def _subscribe_states(self, durability):
+        """joint_states, transient local as a lockstep sim offers it, volatile as a realtime one.
+
+        Transient local first: a lockstep sim's current state reaches a controller that
+        starts after it. A realtime sim's writer is volatile, which a transient-local reader
+        cannot match: the middleware reports it, and the reader is made volatile.
+        """
+        if self.state_subscription is not None:
+            self.destroy_subscription(self.state_subscription)
+        self.state_subscription = self.create_subscription(
+            JointState, 'joint_states', self.joint_state_callback,
+            CONTROLLER_STATE_QOS[durability], event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=self.state_qos_incompatible_callback))
+
+    def state_qos_incompatible_callback(self, _event):
+        if self.state_subscription.qos_profile.durability != DurabilityPolicy.VOLATILE:
+            self._subscribe_states(DurabilityPolicy.VOLATILE)
+
     def joint_state_callback(self, msg):
         x = self._state
         if list(msg.name) == JOINT_NAMES:

@@ -127,6 +127,25 @@ def _message_lost(status):
           f'{status.total_count_change}\n\ttotal count: {status.total_count}', end='---\n')
 
 
+def _profile_once_publishers_seen(args, node):
+    """The subscription's QoS, adapted to the publishers, once `node` itself sees them.
+
+    The daemon knows the publishers; the command's own node is given the time to discover
+    as many: a subscription created while its participant is still discovering the writer
+    is matched late and reports the writer's kept history as lost messages.
+    """
+    daemon_node = graph.running_daemon(args)
+    if daemon_node is None:
+        node.wait_for(lambda: node.count_publishers(args.topic_name), args.spin_time)
+        return subscription_profile(node, args.topic_name, args)
+    with daemon_node:
+        profile = subscription_profile(daemon_node, args.topic_name, args)
+        publishers = daemon_node.count_publishers(args.topic_name)
+    node.wait_for(lambda: node.count_publishers(args.topic_name) >= publishers,
+                  graph.lookup_timeout(args))
+    return profile
+
+
 def main(args):
     printer = _Printer(args)
     with graph.DirectNode(args, spin_time=0.0) as node:
@@ -140,15 +159,7 @@ def main(args):
                 raise RuntimeError('The passed message type is invalid') from None
         if message_type is None:
             raise RuntimeError('Could not determine the type for the passed topic')
-        # the QoS adapts to the publishers: the daemon knows them, the command's own node
-        # is given the discovery time to see them
-        daemon_node = graph.running_daemon(args)
-        if daemon_node is None:
-            node.wait_for(lambda: node.count_publishers(args.topic_name), args.spin_time)
-            qos_profile = subscription_profile(node, args.topic_name, args)
-        else:
-            with daemon_node:
-                qos_profile = subscription_profile(daemon_node, args.topic_name, args)
+        qos_profile = _profile_once_publishers_seen(args, node)
         callbacks = None
         if not args.no_lost_messages:
             callbacks = SubscriptionEventCallbacks(message_lost=_message_lost)
