@@ -1,21 +1,72 @@
 """Test-session settings shared by every test directory.
 
-Each pytest session gets its own ROS domain and discovery stays on localhost, so concurrent
-sessions (and CI next to a developer) never see each other's nodes.
+Each pytest session gets a ROS domain of its own, reserved as ROS's own tests reserve one
+(`domain_coordinator`: an ID in 1..100, held by a lock while the session runs), and
+discovery stays on localhost, so concurrent sessions (and CI next to a developer) never
+see each other's nodes. An exported ROS_DOMAIN_ID is used when it is free under the same
+lock. The `ros2` daemons the session started in its domains are stopped at its end.
 """
 
+import contextlib
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import time
 
+import domain_coordinator
 import pytest
 
 
+DAEMON_BASE_PORT = 11511  # ros2cli's daemon listens on 11511 + ROS_DOMAIN_ID
+_reservations = contextlib.ExitStack()
+_reserved = []
+
+
+def reserve_domain(preferred=None):
+    """A ROS domain ID (1..100, or `preferred` if free) held until the session ends."""
+    candidates = iter(([preferred] if preferred is not None else []) + list(range(1, 101)))
+    domain = _reservations.enter_context(
+        domain_coordinator.domain_id(selector=lambda: next(candidates)))
+    _reserved.append(domain)
+    return domain
+
+
+def _exported_domain():
+    text = os.environ.get('ROS_DOMAIN_ID', '')
+    return int(text) if text.isdigit() else None
+
+
 # Set before any test module imports rclpy: the middleware reads these at context init.
-os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 200))
+os.environ['ROS_DOMAIN_ID'] = str(reserve_domain(_exported_domain()))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+
+
+def _daemon_listening(domain):
+    with socket.socket() as probe:
+        return probe.connect_ex(('127.0.0.1', DAEMON_BASE_PORT + domain)) == 0
+
+
+def pytest_report_header(config):
+    return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (reserved by domain_coordinator)"
+
+
+def pytest_unconfigure(config):
+    """Stop the `ros2` daemons of the session's domains (a command may have spawned one)."""
+    ros2 = shutil.which('ros2')
+    for domain in _reserved:
+        if ros2 and _daemon_listening(domain):
+            subprocess.run([ros2, 'daemon', 'stop'], capture_output=True, timeout=30,
+                           env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    _reservations.close()
+
+
+@pytest.fixture(scope='session')
+def spare_domains():
+    """`spare_domains(n)`: n more ROS domains of this session's own, reserved as above."""
+    return lambda count: [reserve_domain() for _ in range(count)]
 
 
 class Processes:

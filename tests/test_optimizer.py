@@ -167,3 +167,21 @@ def test_unwritable_output_dir_is_refused_before_any_work(tmp_path):
     result = run_optimizer(locked / 'file' / 'run', timeout=60)
     assert result.returncode == 2
     assert 'output_dir' in result.stderr
+
+
+@pytest.mark.parametrize('content, why', [
+    (b'{"settings": {"scenario": "paper"}, "ga": {"generat', 'it ends early (truncated?)'),
+    (b'generation 12\n', 'Expecting value at line 1 column 1'),
+], ids=['truncated', 'not-json'])
+def test_resume_from_an_unreadable_checkpoint_exits_2_naming_it_and_keeps_it(
+        tmp_path, content, why):
+    checkpoint = tmp_path / 'run' / 'checkpoint.json'
+    checkpoint.parent.mkdir()
+    checkpoint.write_bytes(content)
+    before = checkpoint.stat()
+    result = run_optimizer(tmp_path / 'run', 'resume:=true', timeout=60)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.strip().splitlines() == [
+        f'optimizer: resume: {checkpoint} is not JSON: {why}'], result.stderr
+    assert checkpoint.read_bytes() == content
+    assert checkpoint.stat().st_mtime_ns == before.st_mtime_ns

@@ -389,17 +389,10 @@ def test_diverging_individuals_cost_the_penalty_and_a_log_line_and_the_ga_goes_o
 
 
 # -- two runs at once -------------------------------------------------------------------------
-def other_domains():
-    """Two domains of this test's own (171-190), other than the session's."""
-    session = int(os.environ['ROS_DOMAIN_ID'])
-    base = 171 + 2 * (os.getpid() % 10)
-    return [d if d != session else d + 2 for d in (base, base + 1)]
-
-
 def test_two_runs_on_two_domains_do_not_disturb_each_other(
-        processes, tmp_path, reference):
+        processes, tmp_path, reference, spare_domains):
     runs = []
-    for domain in other_domains():
+    for domain in spare_domains(2):  # two domains of this session's own
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         runs.append(start_optimizer(processes, tmp_path, f'domain{domain}', *SMALL, *OVER_ROS,
                                     'record:=none', env=env))  # both on /w1 and /w2

@@ -16,6 +16,7 @@ from cyl_arm_smc.presets import write_parameter_file
 
 
 CHECKPOINT = 'checkpoint.json'
+CHECKPOINT_KEYS = ('settings', 'ga', 'elapsed_s')  # what a resume reads
 HISTORY_FIELDS = ('generation', 'evaluations', 'best', 'mean', 'worst', 'stall',
                   'elapsed_s', *GENE_NAMES)
 
@@ -98,7 +99,31 @@ class RunDirectory:
         self.write_json(CHECKPOINT, data)
 
     def read_checkpoint(self):
-        return self.read_json(CHECKPOINT)
+        """The checkpoint to resume from; RunDirectoryError (the file left as it is) if it
+        cannot be read, is not JSON (e.g. truncated by a full disk) or is not a checkpoint."""
+        path = self.file(CHECKPOINT)
+        try:
+            with open(path, 'rb') as stream:
+                data = stream.read()
+            checkpoint = json.loads(data.decode('utf-8'))
+        except OSError as error:
+            raise RunDirectoryError(f'resume: cannot read {path}: {error.strerror}') from None
+        except UnicodeDecodeError as error:
+            raise RunDirectoryError(f'resume: {path} is not JSON: not UTF-8 text at byte '
+                                    f'{error.start}') from None
+        except json.JSONDecodeError as error:
+            # where the parser stopped: at the end of the text, or in a string never closed
+            ends_early = (not error.doc[error.pos:].strip()
+                          or error.msg.startswith('Unterminated string'))
+            why = ('it ends early (truncated?)' if ends_early else
+                   f'{error.msg} at line {error.lineno} column {error.colno}')
+            raise RunDirectoryError(f'resume: {path} is not JSON: {why}') from None
+        missing = [key for key in CHECKPOINT_KEYS
+                   if not isinstance(checkpoint, dict) or key not in checkpoint]
+        if missing:
+            raise RunDirectoryError(f'resume: {path} is not a checkpoint: it lacks '
+                                    f'{", ".join(missing)}')
+        return checkpoint
 
     def write_history(self, history):
         stream = io.StringIO()
