@@ -1,4 +1,9 @@
-"""The `ros2` command on this project's own live nodes and bags, as a user inspects them."""
+"""The `ros2` command on this project's own live nodes and bags, as a user inspects them.
+
+The module's fixture starts the `ros2` daemon and a realtime sim + smc, and waits (bounded)
+until the daemon's graph holds all of them; from then on every command must be right the
+first time: no test asks again.
+"""
 
 import os
 import re
@@ -10,36 +15,67 @@ import pytest
 import yaml
 
 from cyl_arm_ga.workers import executable
+from cyl_arm_ros2.api import daemon
 
 
 NS = '/live'
-# ros2cli's notice for a lost-message event, one per event, before or between messages
-LOST_NOTICE = re.compile(r'A message was lost!!!\n\ttotal count change:\d+\n\ttotal count: \d+')
+START_TIMEOUT = 120.0  # the first start after a build compiles the numba kernels
+COMMAND_TIMEOUT = 60.0
+LOST_NOTICE = 'A message was lost!!!'
+NODES = [f'{NS}/sim', f'{NS}/smc']
+TOPICS = ['/live/effort_controller/commands', '/live/joint_states', '/live/sim/status',
+          '/live/smc/reference', '/live/smc/sliding_surface', '/live/smc/tracking_error',
+          '/parameter_events', '/rosout']
 
 
-def first_message(echo_output):
-    """The first YAML document of `ros2 topic echo` output; every block before it must be a
-    lost-message notice (a depth-5 reader of the sim's kept history loses some)."""
-    blocks = echo_output.split('---\n')
-    while blocks and LOST_NOTICE.fullmatch(blocks[0].rstrip('\n')):
-        blocks.pop(0)
-    assert blocks and blocks[0].startswith('header:'), echo_output
-    return yaml.safe_load(blocks[0])
+def ros2(*args, timeout=COMMAND_TIMEOUT):
+    return subprocess.run(['ros2', *args], capture_output=True, text=True, timeout=timeout)
 
 
-def ros2(*args, timeout=60):
-    """Run `ros2 ...`; a node that discovery has not shown yet is asked again (bounded)."""
-    deadline = time.monotonic() + 60
+def only_message(echo_output):
+    """The one YAML document `ros2 topic echo --once` printed: no lost-message notice."""
+    assert LOST_NOTICE not in echo_output, echo_output
+    assert echo_output.count('---\n') == 1 and echo_output.endswith('---\n'), echo_output
+    return yaml.safe_load(echo_output[:-len('---\n')])
+
+
+def wait_for_daemon_graph(missing, timeout, what):
+    """Poll the daemon until `missing(node)` is empty; fail naming what never appeared."""
+    deadline = time.monotonic() + timeout
     while True:
-        result = subprocess.run(['ros2', *args], capture_output=True, text=True,
-                                timeout=timeout)
-        if 'Node not found' not in result.stderr or time.monotonic() > deadline:
-            return result
-        time.sleep(1.0)
+        with daemon.DaemonNode() as node:
+            absent = missing(node)
+        if not absent:
+            return
+        assert time.monotonic() < deadline, f'{what}: never in the daemon\'s graph: {absent}'
+        time.sleep(0.1)
+
+
+def live_graph_missing(node):
+    names = {ns.rstrip('/') + '/' + name for name, ns in node.get_node_names_and_namespaces()}
+    topics = {name for name, _ in node.get_topic_names_and_types()}
+    services = {name for name, _ in node.get_service_names_and_types()}
+    return ([n for n in NODES if n not in names] + [t for t in TOPICS if t not in topics]
+            + [s for s in (f'{NS}/smc/get_parameters', f'{NS}/smc/set_parameters',
+                           f'{NS}/sim/reset') if s not in services]
+            + ([] if node.count_subscribers(f'{NS}/joint_states') else ['a state reader']))
 
 
 @pytest.fixture(scope='module')
-def live_system():
+def ros2_daemon():
+    """The daemon of the session's domain, started for the module and stopped after it."""
+    started = ros2('daemon', 'start')
+    assert started.stdout in ('The daemon has been started\n',
+                              'The daemon is already running\n'), started
+    assert ros2('daemon', 'status').stdout == 'The daemon is running\n'
+    yield
+    stopped = ros2('daemon', 'stop')
+    assert stopped.stdout == 'The daemon has been stopped\n', stopped
+    assert ros2('daemon', 'status').stdout == 'The daemon is not running\n'
+
+
+@pytest.fixture(scope='module')
+def live_system(ros2_daemon):
     """A realtime sim (1 kHz) and an smc in namespace /live, for the whole module."""
     started = []
     for package, name, extra in (('cyl_arm_sim', 'sim', ['-p', 'scenario:=1khz']),
@@ -47,61 +83,122 @@ def live_system():
         started.append(subprocess.Popen(
             [executable(package, name), '--ros-args', '-r', f'__ns:={NS}', *extra],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline:
-        if ros2('param', 'get', f'{NS}/smc', 'c2').returncode == 0 and \
-                ros2('param', 'get', f'{NS}/sim', 'mode').returncode == 0:
-            break
-        time.sleep(0.5)
-    yield
-    for process in started:
-        os.killpg(process.pid, signal.SIGINT)
-    for process in started:
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(timeout=10)
+    try:
+        wait_for_daemon_graph(live_graph_missing, START_TIMEOUT, 'the live sim and smc')
+        yield
+    finally:
+        for process in started:
+            os.killpg(process.pid, signal.SIGINT)
+        for process in started:
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait(timeout=10)
 
 
-def test_echo_once_prints_the_joint_state_as_yaml(live_system):
-    result = ros2('topic', 'echo', f'{NS}/joint_states', '--once')
-    assert result.returncode == 0, result.stderr
-    message = first_message(result.stdout)
-    assert message['name'] == ['theta1', 'q2', 'q3']
-    assert len(message['position']) == len(message['velocity']) == len(message['effort']) == 3
-    assert set(message['header']['stamp']) == {'sec', 'nanosec'}
+# -- the graph, every time ----------------------------------------------------------------------
+GRAPH_LOOPS = [(('node', 'list'), 50, NODES), (('topic', 'list'), 50, TOPICS),
+               (('param', 'get', f'{NS}/smc', 'c1'), 20, ['Double value is: 20.0'])]
 
 
+def test_every_fresh_graph_command_sees_the_live_system_through_the_daemon(live_system):
+    for command, count, expected in GRAPH_LOOPS:
+        for run in range(count):
+            result = ros2(*command)
+            assert (result.returncode, result.stdout.splitlines()) == (0, expected), (
+                f'ros2 {" ".join(command)}, run {run + 1} of {count}: {result}')
+
+
+NO_DAEMON_BATCH = 10  # processes at once: the discovery spins overlap, the loop stays short
+
+
+def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
+        live_system, capsys):
+    report = []
+    for command, count, expected in GRAPH_LOOPS:
+        outputs = []
+        for _ in range(0, count, NO_DAEMON_BATCH):
+            batch = [subprocess.Popen(['ros2', *command, '--no-daemon'], text=True,
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                     for _ in range(NO_DAEMON_BATCH)]
+            outputs += [p.communicate(timeout=COMMAND_TIMEOUT)[0].splitlines() for p in batch]
+        # a miss leaves out what discovery did not show in time; it never invents anything
+        assert all(set(lines) <= set(expected) for lines in outputs), outputs
+        missed = sum(lines != expected for lines in outputs)
+        report.append(f'ros2 {" ".join(command)} --no-daemon: {missed} of {count} missed')
+    with capsys.disabled():
+        print('\n' + '\n'.join(report))
+
+
+@pytest.fixture
+def still_sim(ros2_daemon, processes):
+    """A realtime sim that cannot diverge (no gravity, no controller: the arm stays put)."""
+    processes.start([executable('cyl_arm_sim', 'sim'), '--ros-args', '-r', '__ns:=/still',
+                     '-p', 'scenario:=1khz', '-p', 'g:=0.0'])
+    wait_for_daemon_graph(
+        lambda node: [] if node.count_publishers('/still/joint_states') else ['its states'],
+        START_TIMEOUT, 'the still sim')
+
+
+def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim):
+    for run in range(20):
+        result = ros2('topic', 'echo', '/still/joint_states', '--once')
+        assert result.returncode == 0, f'run {run + 1}: {result}'
+        message = only_message(result.stdout)
+        assert message['name'] == ['theta1', 'q2', 'q3']
+        assert len(message['position']) == len(message['velocity']) == 3
+        assert len(message['effort']) == 3
+        assert set(message['header']['stamp']) == {'sec', 'nanosec'}
+
+
+def test_topic_info_shows_the_realtime_joint_states_qos(live_system):
+    result = ros2('topic', 'info', f'{NS}/joint_states', '--verbose')
+    blocks = result.stdout.split('\n\n')
+    assert blocks[1] == 'Publisher count: 1', result
+    assert '  Reliability: RELIABLE\n' in blocks[2] and '  Durability: VOLATILE\n' in blocks[2]
+    assert blocks[3] == 'Subscription count: 1', result  # the smc, made volatile too
+    assert 'Node name: smc\n' in blocks[4] and '  Durability: VOLATILE\n' in blocks[4]
+
+
+# -- what a user does with them -------------------------------------------------------------------
 def test_hz_reports_the_realtime_rate(live_system):
     hz = subprocess.Popen(['ros2', 'topic', 'hz', f'{NS}/joint_states', '--window', '500'],
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                           start_new_session=True)
-    time.sleep(8)
-    os.killpg(hz.pid, signal.SIGINT)
-    output, _ = hz.communicate(timeout=20)
-    rates = [float(r) for r in re.findall(r'average rate: ([0-9.]+)', output)]
-    assert rates, output
-    # 1 kHz requested. hz counts what its own Python subscription keeps up with (the sim's
-    # rate itself is checked within ±20 % in test_sim_node): within [0.5, 1.5] kHz here.
-    assert 500.0 <= rates[-1] <= 1500.0, output
+    reports, lines = [], []
+    deadline = time.monotonic() + COMMAND_TIMEOUT
+    try:
+        while len(reports) < 2 and time.monotonic() < deadline and hz.poll() is None:
+            lines.append(hz.stdout.readline())
+            match = re.fullmatch(r'\tmin: ([0-9.]+)s max: ([0-9.]+)s std dev: [0-9.]+s '
+                                 r'window: (\d+)\n', lines[-1])
+            if match and len(lines) > 1:
+                rate = re.fullmatch(r'average rate: ([0-9.]+)\n', lines[-2]).group(1)
+                reports.append((float(rate), *map(float, match.groups())))
+    finally:
+        os.killpg(hz.pid, signal.SIGINT)
+        hz.communicate(timeout=20)
+    assert len(reports) == 2, ''.join(lines)
+    # The rate is what hz's own subscription received over wall time (the sim's rate is
+    # checked over simulated-time stamps in test_sim_node): the mean of the window's
+    # intervals lies between its shortest and its longest.
+    for rate, shortest, longest, window in reports:
+        assert 0 < window <= 500
+        assert 1.0 / max(longest, 1e-3) <= rate * 1.0005 and rate <= 1.0005 / max(shortest, 1e-9)
 
 
 def test_param_set_refused_keeps_the_old_value(live_system):
     result = ros2('param', 'set', f'{NS}/smc', 'c2', '0.0')
     assert result.returncode == 0  # as ros2cli: the failure is reported, not the exit code
-    assert 'Setting parameter failed' in result.stderr
+    assert 'Setting parameter failed' in result.stderr, result
     assert 'c2' in result.stderr and '> 0' in result.stderr
     assert ros2('param', 'get', f'{NS}/smc', 'c2').stdout.strip() == 'Double value is: 1.0'
 
 
 def test_param_dump_loads_back_with_params_file(live_system, tmp_path, processes):
-    deadline = time.monotonic() + 60
     result = ros2('param', 'set', f'{NS}/smc', 'lambda1', '42.5')
-    while 'Set parameter successful' not in result.stdout and time.monotonic() < deadline:
-        time.sleep(1.0)  # under load discovery may take longer than ros2param's wait
-        result = ros2('param', 'set', f'{NS}/smc', 'lambda1', '42.5')
-    assert 'Set parameter successful' in result.stdout, result.stderr
+    assert result.stdout == 'Set parameter successful\n', result
     dump = ros2('param', 'dump', f'{NS}/smc')
     assert dump.returncode == 0, dump.stderr
     # The dump names the node /live/smc: load it into a fresh smc of that name elsewhere
@@ -110,27 +207,27 @@ def test_param_dump_loads_back_with_params_file(live_system, tmp_path, processes
     path.write_text(dump.stdout.replace(f'{NS}/smc:', '/copy/smc:'))
     processes.start([executable('cyl_arm_smc', 'smc'), '--ros-args', '-r', '__ns:=/copy',
                      '--params-file', str(path)])
-    deadline = time.monotonic() + 60
-    value = ''
-    while time.monotonic() < deadline and 'Double value' not in value:
-        value = ros2('param', 'get', '/copy/smc', 'lambda1').stdout.strip()
-        time.sleep(0.5)
-    assert value == 'Double value is: 42.5'
-    ros2('param', 'set', f'{NS}/smc', 'lambda1', '50.0')
+    wait_for_daemon_graph(
+        lambda node: [] if '/copy/smc/get_parameters' in dict(
+            node.get_service_names_and_types()) else ['/copy/smc/get_parameters'],
+        START_TIMEOUT, 'the copied smc')
+    value = ros2('param', 'get', '/copy/smc', 'lambda1')
+    assert value.stdout == 'Double value is: 42.5\n', value
+    assert ros2('param', 'set', f'{NS}/smc', 'lambda1', '50.0').returncode == 0
 
 
 def test_service_call_resets_the_sim(live_system):
     result = ros2('service', 'call', f'{NS}/sim/reset', 'std_srvs/srv/Trigger')
     assert result.returncode == 0, result.stderr
     assert 'success=True' in result.stdout
-    # volatile: only states published from now on, not the sim's kept history
-    echo = ros2('topic', 'echo', f'{NS}/joint_states', '--once', '--qos-durability',
-                'volatile')
-    stamp = first_message(echo.stdout)['header']['stamp']
+    # volatile: only states published from now on
+    echo = ros2('topic', 'echo', f'{NS}/joint_states', '--once')
+    stamp = only_message(echo.stdout)['header']['stamp']
     assert stamp['sec'] < 5  # it restarted from t = 0 (it had been running for longer)
 
 
-def test_bag_of_an_optimizer_run_shows_in_info_and_plays_to_echo(tmp_path, processes):
+def test_bag_of_an_optimizer_run_shows_in_info_and_plays_to_echo(
+        ros2_daemon, tmp_path, processes):
     run = subprocess.run(
         [executable('cyl_arm_ga', 'optimizer'), '--ros-args', '-r', '__ns:=/bagrun',
          '-p', f'output_dir:={tmp_path / "run"}', '-p', 'scenario:=1khz_quick',
@@ -145,11 +242,14 @@ def test_bag_of_an_optimizer_run_shows_in_info_and_plays_to_echo(tmp_path, proce
     assert re.search(r'Topic: /bagrun/optimizer/best_fitness .*Count: 2 ', info.stdout)
     echo = processes.start(['ros2', 'topic', 'echo', '/bagrun/w1/joint_states',
                             'sensor_msgs/msg/JointState', '--once'])
-    time.sleep(3)  # the echo's subscription is discovered before the first message plays
+    # the echo's subscription is in the graph before the first message plays
+    wait_for_daemon_graph(
+        lambda node: [] if node.count_subscribers('/bagrun/w1/joint_states') else ['echo'],
+        COMMAND_TIMEOUT, 'the echo of the played topic')
     play = processes.start(['ros2', 'bag', 'play', str(bag), '--topics',
                             '/bagrun/w1/joint_states', '--delay', '2'])
     output, _ = echo.communicate(timeout=60)
     assert echo.returncode == 0, output
-    message = first_message(output)
+    message = yaml.safe_load(output.split('---\n')[0])
     assert message['name'] == ['theta1', 'q2', 'q3']
     play.wait(timeout=60)
