@@ -2,13 +2,21 @@
 
 The test nodes (graph_nodes.py) run in the test's own rclpy context, spun in a thread, or
 as a subprocess; the `ros2` command always runs as its own process over DDS on localhost.
+The session's `ros2` daemon is started first and stopped at the end; a graph of test nodes
+is handed to a test once the daemon's graph holds all of it, so that a command answered by
+the daemon sees what the test started.
 """
 
 import pathlib
 import sys
 import threading
+import time
+import xmlrpc.client
 
 import pytest
+from rclpy.expand_topic_name import expand_topic_name
+
+from cyl_arm_ros2.api import daemon
 
 
 HERE = pathlib.Path(__file__).resolve().parent
@@ -17,6 +25,55 @@ sys.path.insert(0, str(HERE))
 from cli_runner import COMMAND_TIMEOUT  # noqa: E402
 from cli_runner import finish  # noqa: E402
 from cli_runner import start_ros2  # noqa: E402
+
+
+DAEMON_GRAPH_TIMEOUT = 30.0  # seconds for the daemon to discover a test's nodes
+
+
+@pytest.fixture(scope='session', autouse=True)
+def ros2_daemon():
+    """The daemon of the session's domain, for every test here; stopped at the end."""
+    started = finish(start_ros2('daemon', 'start'))
+    assert started.stdout in ('The daemon has been started\n',
+                              'The daemon is already running\n'), started
+    yield
+    stopped = finish(start_ros2('daemon', 'stop'))
+    assert stopped.stdout == 'The daemon has been stopped\n', stopped
+
+
+def endpoints_missing_in_daemon(nodes, absent=()):
+    """What of `nodes` (names, publishers, subscriptions, services) the daemon lacks, and
+    which of the node names `absent` it still lists."""
+    missing = []
+    with daemon.DaemonNode() as graph:
+        names = {ns.rstrip('/') + '/' + name
+                 for name, ns in graph.get_node_names_and_namespaces()}
+        missing += [name for name in absent if name in names]
+        for node in nodes:
+            full_name = node.get_fully_qualified_name()
+            if full_name not in names:
+                missing.append(full_name)
+                continue
+            by_node = (node.get_name(), node.get_namespace())
+            try:
+                known = {n for n, _ in graph.get_publisher_names_and_types_by_node(*by_node)}
+                known |= {n for n, _ in graph.get_subscriber_names_and_types_by_node(*by_node)}
+                known |= {n for n, _ in graph.get_service_names_and_types_by_node(*by_node)}
+            except xmlrpc.client.Fault:  # the node went between the two questions
+                known = set()
+            wanted = ([p.topic_name for p in node.publishers]
+                      + [s.topic_name for s in node.subscriptions]
+                      + [expand_topic_name(s.srv_name, *by_node) for s in node.services])
+            missing += [f'{full_name} {name}' for name in wanted if name not in known]
+    return missing
+
+
+def wait_for_daemon(nodes, absent=()):
+    deadline = time.monotonic() + DAEMON_GRAPH_TIMEOUT
+    while missing := endpoints_missing_in_daemon(nodes, absent):
+        assert time.monotonic() < deadline, (
+            f'the ros2 daemon did not see in {DAEMON_GRAPH_TIMEOUT:g} s: {missing}')
+        time.sleep(0.05)
 
 
 @pytest.fixture
@@ -46,24 +103,30 @@ class Graph:
         self._context = context
         self._classes = graph_nodes.NODES
         self._nodes = []
+        self._thread = None
         self.executor = SingleThreadedExecutor(context=context)
         self.gains = self.add('gains')
         self.joints = self.add('joints')
         self.resetter = self.add('resetter')
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         self._thread.start()
+        wait_for_daemon(self._nodes)
 
     def add(self, name, **kwargs):
         """One more test node (e.g. in a namespace), spun with the others."""
         node = self._classes[name](context=self._context, **kwargs)
         self._nodes.append(node)
         self.executor.add_node(node)
+        if self._thread is not None:
+            wait_for_daemon([node])
         return node
 
     def remove(self, node):
+        name = node.get_fully_qualified_name()
         self.executor.remove_node(node)
         self._nodes.remove(node)
         node.destroy_node()
+        wait_for_daemon([], absent=[name])
 
     def close(self):
         self.executor.shutdown(timeout_sec=2.0)

@@ -15,6 +15,7 @@ def test_help_lists_only_the_implemented_commands(ros2):
     assert footer == '  Call `ros2 <command> -h` for more detailed usage.\n'
     commands = {line.split()[0]: line for line in listing.splitlines()}
     for line in [
+            '  daemon     Various daemon related sub-commands',
             '  interface  Show information about ROS interfaces',
             '  node       Various node related sub-commands',
             '  param      Various param related sub-commands',
@@ -27,7 +28,7 @@ def test_help_lists_only_the_implemented_commands(ros2):
     from cyl_arm_ros2 import command
     from cyl_arm_ros2.api.verbs import modules_of
     assert sorted(commands) == sorted(modules_of(command))
-    assert not {'action', 'daemon', 'launch', 'doctor'} & set(commands)
+    assert not {'action', 'launch', 'doctor'} & set(commands)
 
 
 VERBS = {
@@ -36,6 +37,7 @@ VERBS = {
     'node': ['info', 'list'],
     'service': ['call', 'list'],
     'interface': ['show'],
+    'daemon': ['start', 'status', 'stop'],
 }
 
 
@@ -125,9 +127,9 @@ def test_pkg_executables_and_prefix(ros2_many, fake_prefix):
 
 
 def test_pkg_executables_of_the_workspace(ros2):
+    # `make test` builds the workspace and sources it (env.sh): a failure here is a defect
     result = ros2('pkg', 'executables', 'cyl_arm_sim')
-    if result.returncode != 0:
-        pytest.skip('the colcon workspace is not built and sourced')
+    assert result.returncode == 0, result
     assert 'cyl_arm_sim sim\n' in result.stdout
 
 

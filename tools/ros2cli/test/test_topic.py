@@ -4,6 +4,7 @@ import re
 import signal
 import time
 
+from cli_runner import COMMAND_TIMEOUT
 from cli_runner import finish
 from cli_runner import LIST_SPIN
 from cli_runner import LOOKUP
@@ -89,18 +90,25 @@ def test_echo_ends_on_sigint_with_ros2cli_exit_code(graph):
 
 def test_hz_reports_the_rate_about_once_a_second(graph):
     process = start_ros2('topic', 'hz', '/joint_states', '--window', '20')
-    time.sleep(4.5)
+    lines = []
+    deadline = time.monotonic() + COMMAND_TIMEOUT
+    while len(lines) < 4 and time.monotonic() < deadline and process.poll() is None:
+        lines.append(process.stdout.readline())  # two reports, two lines each
     process.send_signal(signal.SIGINT)
     result = finish(process)
+    output = ''.join(lines) + result.stdout
     reports = re.findall(
         r'^average rate: (\d+\.\d{3})\n'
-        r'\tmin: \d+\.\d{3}s max: \d+\.\d{3}s std dev: \d+\.\d{5}s window: (\d+)$',
-        result.stdout, re.MULTILINE)
-    assert len(reports) >= 2, result
-    assert result.stdout.count('\n') == 2 * len(reports)
-    rates = [float(rate) for rate, _ in reports]
-    assert 35.0 < rates[-1] < 65.0  # the node publishes at 50 Hz; the machine is shared
-    assert int(reports[-1][1]) == 20
+        r'\tmin: (\d+\.\d{3})s max: (\d+\.\d{3})s std dev: \d+\.\d{5}s window: (\d+)$',
+        output, re.MULTILINE)
+    assert len(reports) >= 2, output
+    assert output.count('\n') == 2 * len(reports)
+    # the rate is the receive rate over wall time (the node's timer asks for 50 Hz): the
+    # mean interval of a window lies between its shortest and its longest (printed to 1 ms)
+    for rate, shortest, longest, _ in reports:
+        mean = 1.0 / float(rate)
+        assert float(shortest) - 0.0005 <= mean <= float(longest) + 0.0005, reports
+    assert int(reports[-1][3]) == 20
 
 
 def test_pub_once_and_times(ros_context, graph, ros2):
@@ -133,6 +141,8 @@ def test_list_info_and_type(graph, ros2_many):
         ('topic', 'type', '/joint_states', *LOOKUP),
         ('topic', 'type', '/no_such_topic', '--spin-time', '0.1'),
     ])
+    # the publisher's own process knows the type hash it announced
+    own_view, = graph.joints.get_publishers_info_by_topic('/joint_states')
     lines = listing.stdout.splitlines()
     assert '/joint_states [sensor_msgs/msg/JointState]' in lines
     assert '/parameter_events [rcl_interfaces/msg/ParameterEvent]' in lines
@@ -143,7 +153,7 @@ def test_list_info_and_type(graph, ros2_many):
     assert blocks[:2] == ['Type: sensor_msgs/msg/JointState', 'Publisher count: 1']
     assert blocks[2].splitlines()[:5] == [
         'Node name: joints', 'Node namespace: /', 'Topic type: sensor_msgs/msg/JointState',
-        'Topic type hash: ' + blocks[2].splitlines()[3].split(': ')[1],
+        f'Topic type hash: {own_view.topic_type_hash}',
         'Endpoint type: PUBLISHER']
     assert '  Reliability: RELIABLE\n  History (Depth): ' in blocks[2]
     assert blocks[3] == 'Subscription count: 0'
