@@ -344,10 +344,16 @@ def test_a_late_subscriber_gets_the_initial_state_and_a_disturbed_episode_is_the
 
 
 # -- realtime ----------------------------------------------------------------------------------
-# Stated tolerance: over about a second, the mean rate of states received (from receive
-# times) and the rate at which simulated time advances are within ±20 % of 1/Δ = 1 kHz. The
-# timer catches up missed periods, so a loaded machine shows bursts, not a slower clock.
-RATE_TOLERANCE = 0.2
+# The sim's realtime timer (rclpy: a callback never runs before its period, and runs late under
+# load) advances the plant to the wall clock at every tick, publishing each period it caught
+# up. So simulated time never runs ahead of the wall clock and lags it only while the machine
+# stalls: the offset (receive time − stamp) of the least-lagged state of a second is the
+# transport's latency, the same at the start and the end of a long window if simulated time
+# keeps the wall clock's pace. Stated tolerance: over 3 s, those offsets move by less than
+# 5 % of the time between them (a stall that covers one whole second of the window would).
+CLOCK_TOLERANCE = 0.05
+WINDOW = 3.0  # seconds
+REALTIME_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def take_states(subscription):
@@ -363,16 +369,19 @@ def take_states(subscription):
 
 def test_realtime_keeps_the_requested_rate_and_runs_past_the_episode_length(
         processes, probe, tmp_path, wait_until, ros_context):
-    # duration 0.2 s: realtime runs until stopped, a lockstep episode would end there
-    process, _ = start_sim(processes, probe, tmp_path, 'scenario:=1khz', 'duration:=0.2')
+    # duration 0.2 s: realtime runs until stopped, a lockstep episode would end there; no
+    # gravity: with no controller the arm would fall to its bounds (the sim then stops)
+    process, _ = start_sim(processes, probe, tmp_path, 'scenario:=1khz', 'duration:=0.2',
+                           'g:=0.0')
     probe.wait_ready(wait_until, process)
     # The receive times are those of the middleware (taken from the subscription with their
     # message info, no executor): what is measured is the sim and the transport, not how fast
     # this process gets round to its callbacks.
     listener = rclpy.create_node('rate_listener', namespace=probe.node.get_namespace(),
                                  context=ros_context)
+    # joint_states in realtime: reliable and volatile, as ros2_control's broadcaster offers
     subscription = listener.create_subscription(
-        JointState, 'joint_states', lambda _: None, STATE_QOS, raw=True)
+        JointState, 'joint_states', lambda _: None, REALTIME_QOS, raw=True)
     try:
         samples = []
         deadline = time.monotonic() + START_TIMEOUT
@@ -381,24 +390,25 @@ def test_realtime_keeps_the_requested_rate_and_runs_past_the_episode_length(
             time.sleep(0.02)
             samples += take_states(subscription)
         start = len(samples)
-        # 3 s: long enough that one stall of the loaded machine and the sim's catch-up after
-        # it (every missed period published at once) do not move the rates by 20 %
-        end = time.monotonic() + 3.0
+        end = time.monotonic() + WINDOW
         while time.monotonic() < end:
             time.sleep(0.02)
             samples += take_states(subscription)
     finally:
         listener.destroy_node()
     received, stamps = np.array(samples[start:], dtype=np.int64).T
-    wall = (received[-1] - received[0]) / 1e9
-    message_rate = (len(received) - 1) / wall
-    clock_rate = (stamps[-1] - stamps[0]) / 1e9 / wall * 1e3
-    lost = int(np.sum(np.diff(stamps) // 1_000_000 - 1))
-    print(f'realtime 1khz: {message_rate:.0f} states/s received, simulated time at '
-          f'{clock_rate:.0f} periods/s, over {wall:.2f} s; {lost} states superseded')
-    assert np.all(np.diff(stamps) > 0)
-    assert abs(message_rate / 1e3 - 1.0) <= RATE_TOLERANCE
-    assert abs(clock_rate / 1e3 - 1.0) <= RATE_TOLERANCE
+    period = 1_000_000  # Δ = 1 ms in ns
+    assert np.all(np.diff(stamps) > 0) and np.all(stamps % period == 0)  # whole periods
+    offsets = received - stamps
+    seconds = (received - received[0]) / 1e9
+    first, last = seconds <= 1.0, seconds >= seconds[-1] - 1.0
+    assert first.sum() > 10 and last.sum() > 10, 'too few states to measure'
+    spacing = np.median(seconds[last]) - np.median(seconds[first])
+    drift = (offsets[last].min() - offsets[first].min()) / 1e9
+    superseded = int(np.sum(np.diff(stamps) // period - 1))
+    print(f'realtime 1khz: {len(stamps)} states over {seconds[-1]:.2f} s ({superseded} '
+          f'superseded); the least lag moved {drift * 1e3:+.1f} ms in {spacing:.2f} s')
+    assert abs(drift) <= CLOCK_TOLERANCE * spacing
     assert stamps[-1] > 1.0e9  # well past duration = 0.2 s
     assert probe.status()['status'] == 'running'
 
