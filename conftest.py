@@ -24,9 +24,19 @@ _reservations = contextlib.ExitStack()
 _reserved = []
 
 
+def _daemon_listening(domain):
+    with socket.socket() as probe:
+        return probe.connect_ex(('127.0.0.1', DAEMON_BASE_PORT + domain)) == 0
+
+
 def reserve_domain(preferred=None):
-    """A ROS domain ID (1..100, or `preferred` if free) held until the session ends."""
-    candidates = iter(([preferred] if preferred is not None else []) + list(range(1, 101)))
+    """A ROS domain ID (1..100, or `preferred` if free) held until the session ends.
+
+    A domain whose `ros2` daemon port is taken is in use by someone who did not take the
+    lock (a developer's shell): it is passed over.
+    """
+    candidates = iter([d for d in ([preferred] if preferred is not None else [])
+                       + list(range(1, 101)) if not _daemon_listening(d)])
     domain = _reservations.enter_context(
         domain_coordinator.domain_id(selector=lambda: next(candidates)))
     _reserved.append(domain)
@@ -42,11 +52,6 @@ def _exported_domain():
 os.environ['ROS_DOMAIN_ID'] = str(reserve_domain(_exported_domain()))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
-
-
-def _daemon_listening(domain):
-    with socket.socket() as probe:
-        return probe.connect_ex(('127.0.0.1', DAEMON_BASE_PORT + domain)) == 0
 
 
 def pytest_report_header(config):

@@ -15,7 +15,12 @@ import signal
 import subprocess
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 
 from cyl_arm_ga.workers import executable
@@ -218,13 +223,40 @@ def test_a_killed_optimizer_leaves_no_worker_and_resumes_to_the_same_result(
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def episode_starts(ros_context, namespace):
+    """Receive times (ns) of the 'running' statuses of the workers' sims: episode starts."""
+    node = rclpy.create_node('episode_watch', context=ros_context)
+    starts = []
+
+    def status_callback(message):
+        if dict((v.key, v.value) for v in message.values).get('status') == 'running':
+            starts.append(time.time_ns())
+    for worker in ('w1', 'w2'):
+        node.create_subscription(DiagnosticStatus, f'{namespace}/{worker}/sim/status',
+                                 status_callback,
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    return starts, executor
+
+
 def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
-        processes, tmp_path, wait_until, reference, signum):
+        processes, tmp_path, wait_until, reference, signum, ros_context):
     namespace = f'/rel_{signum.name.lower()}'
+    starts, executor = episode_starts(ros_context, namespace)
     optimizer, output, log = start_optimizer(
         processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=all', namespace=namespace)
-    assert wait_until(lambda: checkpoint_generation(output) >= 0, RUN_TIMEOUT), log.read_text()
-    time.sleep(0.3)  # into an episode of generation 1
+
+    def spun_until(predicate):
+        executor.spin_once(timeout_sec=0.02)
+        return predicate()
+    assert wait_until(lambda: spun_until(lambda: checkpoint_generation(output) >= 0),
+                      RUN_TIMEOUT), log.read_text()
+    written = (output / 'checkpoint.json').stat().st_mtime_ns
+    # into an episode of generation 1: one started after generation 0's checkpoint
+    assert wait_until(lambda: spun_until(lambda: starts and starts[-1] > written),
+                      RUN_TIMEOUT), 'no episode of generation 1 started'
+    executor.shutdown()
     run = processes_of(namespace)
     assert optimizer.pid in run and len(run) == 5, command_lines()
     os.kill(optimizer.pid, signum)
