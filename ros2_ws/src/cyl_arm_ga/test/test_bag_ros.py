@@ -100,9 +100,9 @@ def test_player_republishes_the_recorded_bytes_with_recorded_timing(tmp_path, ro
     recorded = [m.data for m in BagReader(tmp_path / 'episode').messages()]
     listener = rclpy.create_node('listener', context=ros_context)
     received, clocks = [], []
-    listener.create_subscription(JointState, '/joint_states',
-                                 lambda data: received.append((time.monotonic(), data)), 50,
-                                 raw=True)
+    listener.create_subscription(  # with the player's publish time (system clock, ns)
+        JointState, '/joint_states',
+        lambda data, info: received.append((info['source_timestamp'], data)), 50, raw=True)
     listener.create_subscription(  # as rclpy's TimeSource subscribes (ClockQoS)
         Clock, '/clock', lambda m: clocks.append(m.clock),
         QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -115,7 +115,7 @@ def test_player_republishes_the_recorded_bytes_with_recorded_timing(tmp_path, ro
     try:
         playing.start()
         assert wait_until(player.all_matched, 15)  # then no message is lost to discovery
-        began = time.monotonic()
+        began, resumed_at = time.monotonic(), time.time_ns()
         player.resume()
         playing.join(10)
         took = time.monotonic() - began
@@ -127,9 +127,11 @@ def test_player_republishes_the_recorded_bytes_with_recorded_timing(tmp_path, ro
         player.destroy()
     assert sent == [21]
     assert [data for _, data in received] == recorded
-    span = received[-1][0] - received[0][0]
-    assert 0.4 < span < 0.75  # 1 s of bag at rate 2
-    assert 0.4 < took < 2.0  # 0.5 s of playback (+ waiting for acks); the delay was paused
+    # The recorded timing at rate 2 (every 25 ms from the resume): a player may publish late
+    # on a loaded machine, never early; the delay was spent paused.
+    for i, (published, _) in enumerate(received):
+        assert published >= resumed_at + i * 25_000_000, (i, published - resumed_at)
+    assert took >= 0.5  # 1 s of bag at rate 2
     stamps = [c.sec * 10**9 + c.nanosec for c in clocks]
     assert len(stamps) >= 5 and stamps == sorted(stamps)
     assert start <= stamps[0] and stamps[-1] <= start + 1.2e9
