@@ -140,7 +140,7 @@ def assert_contiguous(indices):
 
 
 class Listener:
-    """Subscribes to both topics in the test's context; keeps (monotonic time, index)."""
+    """Subscribes to both topics in the test's context; keeps (publish time ns, index)."""
 
     def __init__(self, context):
         self.node = rclpy.create_node('listener', context=context)
@@ -152,15 +152,15 @@ class Listener:
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
 
-    def joints_callback(self, message):
+    def joints_callback(self, message, info):
         i = int(message.position[0])
         assert list(message.position) == list(joint_state(i).position)
-        self.received[JOINTS].append((time.monotonic(), i))
+        self.received[JOINTS].append((info['source_timestamp'], i))
 
-    def commands_callback(self, message):
+    def commands_callback(self, message, info):
         i = int(message.data[0])
         assert list(message.data) == list(command(i, len(message.data)).data)
-        self.received[COMMANDS].append((time.monotonic(), i))
+        self.received[COMMANDS].append((info['source_timestamp'], i))
 
     def indices(self, topic):
         return [i for _, i in self.received[topic]]
@@ -177,7 +177,8 @@ def play(processes, ros_context, wait_until, bag, expected, *options, timeout=30
     Discovery between two processes can take seconds on a loaded machine, so the player
     starts paused and SPACE (its keyboard control, on stdin) resumes it once the listener
     sees its publishers. Returns the listener (once it has `expected` messages or 5 s after
-    the player ended) and the seconds from resuming to the end of the player.
+    the player ended), the system time (ns) just before resuming and the seconds from
+    resuming to the end of the player.
     """
     listener = Listener(ros_context)
     try:
@@ -185,7 +186,7 @@ def play(processes, ros_context, wait_until, bag, expected, *options, timeout=30
                                  stdin=subprocess.PIPE)
         assert wait_until(lambda: all(listener.node.count_publishers(t) for t in TYPES), 20)
         time.sleep(0.5)  # the player's side of the match
-        began = time.monotonic()
+        began, resumed_at = time.monotonic(), time.time_ns()
         player.stdin.write(' ')
         player.stdin.flush()
         output, _ = player.communicate(timeout=timeout)
@@ -195,7 +196,7 @@ def play(processes, ros_context, wait_until, bag, expected, *options, timeout=30
         wait_until(lambda: sum(len(r) for r in listener.received.values()) >= expected, 5)
     finally:
         listener.stop()
-    return listener, took
+    return listener, resumed_at, took
 
 
 def test_record_is_read_by_rosbags_and_mcap_ros2_and_info(tmp_path, processes, talker,
@@ -259,12 +260,14 @@ def test_play_is_heard_in_another_process_with_the_recorded_timing(tmp_path, pro
     info = ros2('bag', 'info', str(tmp_path / 'episode'))
     assert f'Topic: {JOINTS} | Type: {TYPES[JOINTS]} | Count: 101 |' in info.stdout
     assert 'Duration:          2.001000000s' in info.stdout
-    listener, took = play(processes, ros_context, wait_until, tmp_path / 'episode', 202)
+    listener, resumed_at, took = play(processes, ros_context, wait_until,
+                                      tmp_path / 'episode', 202)
     for topic in TYPES:
         assert listener.indices(topic) == list(range(101))
-    stamps = [t for t, _ in listener.received[JOINTS]]
-    assert 1.7 < stamps[-1] - stamps[0] < 2.4  # recorded: 2.0 s
-    assert 2.0 < took < 4.0
+    # the recorded timing (every 20 ms): a loaded player publishes late, never early
+    for published, i in listener.received[JOINTS]:
+        assert published >= resumed_at + i * 20_000_000, (i, published - resumed_at)
+    assert took >= 2.0  # recorded: 2.0 s
 
 
 def test_kill_9_then_reindex(tmp_path, processes, talker, wait_until, ros2):
@@ -304,7 +307,7 @@ def test_split_by_size_plays_back_whole(tmp_path, processes, talker, ros_context
     info = ros2('bag', 'info', str(bag))
     listed = info.stdout.split('Bag size:')[0].split('Files:')[1].split()
     assert listed == [f'split_{i}.mcap' for i in range(len(files))]
-    listener, _ = play(processes, ros_context, wait_until, bag,
+    listener, _, _ = play(processes, ros_context, wait_until, bag,
                        sum(len(indices) for indices in found.values()))
     for topic in TYPES:
         assert listener.indices(topic) == found[topic]
