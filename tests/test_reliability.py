@@ -95,12 +95,17 @@ def command_lines():
     return lines
 
 
+CHECKOUT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
 def processes_of(namespace):
-    """Pids of the processes started with `__ns:=<namespace>` or a namespace below it."""
+    """Pids of this checkout's processes started with `__ns:=<namespace>` or below it (a
+    test session of another checkout on this machine may use the same namespaces)."""
     def inside(argument):
         return argument == f'__ns:={namespace}' or argument.startswith(f'__ns:={namespace}/')
     return sorted(pid for pid, arguments in command_lines().items()
-                  if any(inside(a) for a in arguments))
+                  if any(inside(a) for a in arguments)
+                  and any(a.startswith(CHECKOUT + os.sep) for a in arguments[:2]))
 
 
 def worker_process(namespace, node):
