@@ -1,4 +1,4 @@
-"""The workspace as a user meets it: colcon sees three ament_python packages, `ros2 pkg`
+"""The workspace as a user meets it: colcon sees four ament_python packages, `ros2 pkg`
 and `ros2 run` find their executables, and the packages' manifests parse under catkin_pkg."""
 
 import os
@@ -9,7 +9,7 @@ import pytest
 
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PACKAGES = {'cyl_arm_sim': {'sim'}, 'cyl_arm_smc': {'smc'},
+PACKAGES = {'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim'}, 'cyl_arm_smc': {'smc'},
             'cyl_arm_ga': {'optimizer', 'evaluate', 'compare'}}
 
 
@@ -17,7 +17,7 @@ def run(*cmd, timeout=60, **kwargs):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, **kwargs)
 
 
-def test_colcon_lists_three_ament_python_packages():
+def test_colcon_lists_four_ament_python_packages():
     result = run('colcon', 'list', cwd=os.path.join(ROOT, 'ros2_ws'))
     assert result.returncode == 0, result.stderr
     listed = {line.split()[0]: line.split()[-1] for line in result.stdout.splitlines()}
@@ -37,10 +37,12 @@ def test_dependencies_point_down_the_stack_only():
     for package in PACKAGES:
         manifest = parse_package(os.path.join(ROOT, 'ros2_ws', 'src', package, 'package.xml'))
         depends[package] = {d.name for d in manifest.exec_depends}
+    project = set(PACKAGES)
+    assert not depends['cyl_arm_bag'] & project
     assert not depends['cyl_arm_sim'] & {'cyl_arm_smc', 'cyl_arm_ga'}
     assert 'cyl_arm_ga' not in depends['cyl_arm_smc']
     assert 'cyl_arm_sim' in depends['cyl_arm_smc']
-    assert {'cyl_arm_sim', 'cyl_arm_smc'} <= depends['cyl_arm_ga']
+    assert {'cyl_arm_bag', 'cyl_arm_sim', 'cyl_arm_smc'} <= depends['cyl_arm_ga']
 
 
 def test_ros2_pkg_executables_lists_every_executable():
@@ -51,7 +53,7 @@ def test_ros2_pkg_executables_lists_every_executable():
         package, executable = line.split()
         found.setdefault(package, set()).add(executable)
     for package, executables in PACKAGES.items():
-        assert found.get(package) == executables
+        assert found.get(package, set()) == executables
 
 
 def test_ros2_run_passes_arguments_and_exit_code():

@@ -25,7 +25,7 @@ from rosbags.typesys import Stores
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_ga.bag import BagWriter
+from cyl_arm_bag import BagWriter
 
 
 ROS2 = shutil.which('ros2') or os.path.join(os.path.dirname(sys.executable), 'ros2')

@@ -106,7 +106,7 @@ def run(args, parser, output_dir, command, argv=()):
     from rclpy.node import Node
     from std_msgs.msg import String
 
-    from cyl_arm_ga.bag import BagWriter
+    from cyl_arm_bag import BagWriter
     from cyl_arm_ga.comparison import base_scenario
     from cyl_arm_ga.comparison import ComparisonRun
     from cyl_arm_ga.comparison import controllers_for

@@ -28,7 +28,7 @@ import struct
 
 import numpy as np
 
-from cyl_arm_ga.bag import BagReader
+from cyl_arm_bag import BagReader
 from cyl_arm_ga.metrics import episode_metrics
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference

@@ -83,8 +83,8 @@ class OptimizationRun:
             self._open_bag()
 
     def _open_bag(self):
-        from cyl_arm_ga.bag import BagWriter
-        from cyl_arm_ga.bag import reindex
+        from cyl_arm_bag import BagWriter
+        from cyl_arm_bag import reindex
         name, n = 'bag', 0
         while os.path.isdir(self.directory.file(name)):
             path = self.directory.file(name)

@@ -21,7 +21,7 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_ga.bag import qos as qos_format
+from cyl_arm_bag import qos as qos_format
 
 
 # What a bag records of each worker (relative to the worker's namespace).

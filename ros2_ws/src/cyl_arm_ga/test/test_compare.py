@@ -145,7 +145,7 @@ def test_from_bags_rebuilds_the_same_table(report, tmp_path):
 
 
 def test_from_bags_refuses_a_bag_without_episodes(tmp_path):
-    from cyl_arm_ga.bag import BagWriter
+    from cyl_arm_bag import BagWriter
     with BagWriter(tmp_path / 'empty'):
         pass
     result = compare('--from-bags', str(tmp_path / 'empty'), '--output-dir',

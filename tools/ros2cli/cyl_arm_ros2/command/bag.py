@@ -1,7 +1,7 @@
 """`ros2 bag record | play | info | reindex`, on the project's MCAP bag library.
 
 rosbag2 is not installable from PyPI, so the verbs keep its command lines, logs and output
-(ROS_FORMATS.md) on top of `cyl_arm_ga.bag`: bag directories that ROS 2 Jazzy's own
+(ROS_FORMATS.md) on top of `cyl_arm_bag`: bag directories that ROS 2 Jazzy's own
 `ros2 bag` opens, and that these verbs open in turn. The library (and rclpy) is imported by
 the verbs only, so that the other `ros2` commands neither wait for it nor need the workspace.
 """
@@ -132,7 +132,7 @@ def main(args):
 # -- info / reindex ----------------------------------------------------------------------------
 
 def info(args):
-    from cyl_arm_ga.bag import BagReader
+    from cyl_arm_bag import BagReader
     from cyl_arm_ros2.api.bag_info import format_bag_info
     from cyl_arm_ros2.api.bag_info import format_topic_names
 
@@ -150,7 +150,7 @@ def info(args):
 
 
 def reindex(args):
-    from cyl_arm_ga.bag import reindex as reindex_bag
+    from cyl_arm_bag import reindex as reindex_bag
 
     if not os.path.isdir(args.bag_path):
         return _error(f"Must specify a bag directory: '{args.bag_path}'")
@@ -204,8 +204,8 @@ def record(args):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from cyl_arm_ga.bag import BagWriter
-    from cyl_arm_ga.bag.recorder import Recorder
+    from cyl_arm_bag import BagWriter
+    from cyl_arm_bag.recorder import Recorder
 
     try:
         options = _storage_config(args.storage_config_file)
@@ -274,8 +274,8 @@ def play(args):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from cyl_arm_ga.bag import BagReader
-    from cyl_arm_ga.bag.player import Player
+    from cyl_arm_bag import BagReader
+    from cyl_arm_bag.player import Player
 
     if _missing(args.bag_path):
         return _missing(args.bag_path)

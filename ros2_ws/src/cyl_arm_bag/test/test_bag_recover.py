@@ -15,10 +15,10 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_ga.bag import BagReader
-from cyl_arm_ga.bag import BagWriter
-from cyl_arm_ga.bag import reindex
-from cyl_arm_ga.bag.recover import is_complete
+from cyl_arm_bag import BagReader
+from cyl_arm_bag import BagWriter
+from cyl_arm_bag import reindex
+from cyl_arm_bag.recover import is_complete
 
 
 T0 = 1_700_000_000_000_000_000
@@ -26,7 +26,7 @@ T0 = 1_700_000_000_000_000_000
 WRITER = textwrap.dedent('''
     import os, signal, sys
     from std_msgs.msg import Float64MultiArray
-    from cyl_arm_ga.bag import BagWriter
+    from cyl_arm_bag import BagWriter
 
     interval = float(sys.argv[5]) if sys.argv[5] else None
     bag = BagWriter(sys.argv[1], chunk_size=int(sys.argv[2]), flush_interval=interval)

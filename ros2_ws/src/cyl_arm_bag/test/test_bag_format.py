@@ -19,11 +19,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 import yaml
 
-from cyl_arm_ga.bag import BagReader
-from cyl_arm_ga.bag import BagWriter
-from cyl_arm_ga.bag import cdr
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag import qos
+from cyl_arm_bag import BagReader
+from cyl_arm_bag import BagWriter
+from cyl_arm_bag import cdr
+from cyl_arm_bag import definitions
+from cyl_arm_bag import qos
 
 
 T0 = 1_700_000_000_123_456_789

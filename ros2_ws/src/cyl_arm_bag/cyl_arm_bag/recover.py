@@ -24,10 +24,10 @@ from mcap.stream_reader import breakup_chunk
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
-from cyl_arm_ga.bag.metadata import METADATA_FILENAME
-from cyl_arm_ga.bag.reader import merge_file_summaries
-from cyl_arm_ga.bag.reader import summarize_file
-from cyl_arm_ga.bag.writer import DEFAULT_CHUNK_SIZE
+from cyl_arm_bag.metadata import METADATA_FILENAME
+from cyl_arm_bag.reader import merge_file_summaries
+from cyl_arm_bag.reader import summarize_file
+from cyl_arm_bag.writer import DEFAULT_CHUNK_SIZE
 
 
 MAGIC = b'\x89MCAP0\r\n'

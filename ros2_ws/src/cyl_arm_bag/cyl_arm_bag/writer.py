@@ -17,17 +17,17 @@ import time
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
-from cyl_arm_ga.bag import cdr
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag import qos as qos_format
-from cyl_arm_ga.bag.metadata import BagMetadata
-from cyl_arm_ga.bag.metadata import FileInfo
-from cyl_arm_ga.bag.metadata import TopicInfo
+from cyl_arm_bag import cdr
+from cyl_arm_bag import definitions
+from cyl_arm_bag import qos as qos_format
+from cyl_arm_bag.metadata import BagMetadata
+from cyl_arm_bag.metadata import FileInfo
+from cyl_arm_bag.metadata import TopicInfo
 
 
 DEFAULT_CHUNK_SIZE = 768 * 1024
 MINIMUM_SPLIT_SIZE = 1024
-LIBRARY = 'cyl_arm_ga.bag (mcap python)'
+LIBRARY = 'cyl_arm_bag (mcap python)'
 _COMPRESSION = {'': CompressionType.NONE, 'none': CompressionType.NONE,
                 'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4}
 

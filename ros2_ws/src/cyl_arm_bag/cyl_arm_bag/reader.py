@@ -15,12 +15,12 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import yaml
 
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag import qos as qos_format
-from cyl_arm_ga.bag.metadata import BagMetadata
-from cyl_arm_ga.bag.metadata import FileInfo
-from cyl_arm_ga.bag.metadata import METADATA_FILENAME
-from cyl_arm_ga.bag.metadata import TopicInfo
+from cyl_arm_bag import definitions
+from cyl_arm_bag import qos as qos_format
+from cyl_arm_bag.metadata import BagMetadata
+from cyl_arm_bag.metadata import FileInfo
+from cyl_arm_bag.metadata import METADATA_FILENAME
+from cyl_arm_bag.metadata import TopicInfo
 
 
 class BagMessage(NamedTuple):

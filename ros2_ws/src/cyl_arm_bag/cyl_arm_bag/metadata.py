@@ -8,8 +8,8 @@ from dataclasses import dataclass
 from dataclasses import field
 import os
 
-from cyl_arm_ga.bag import qos as qos_format
-from cyl_arm_ga.bag import yaml_format
+from cyl_arm_bag import qos as qos_format
+from cyl_arm_bag import yaml_format
 
 
 METADATA_FILENAME = 'metadata.yaml'

@@ -13,11 +13,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import String
 
-from cyl_arm_ga.bag import BagReader
-from cyl_arm_ga.bag import BagWriter
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag.player import Player
-from cyl_arm_ga.bag.recorder import Recorder
+from cyl_arm_bag import BagReader
+from cyl_arm_bag import BagWriter
+from cyl_arm_bag import definitions
+from cyl_arm_bag.player import Player
+from cyl_arm_bag.recorder import Recorder
 
 
 class Spinner:

@@ -7,7 +7,7 @@ policies are strings (`keep_last`, `reliable`, `transient_local`, `automatic`, .
 rclpy's QoSProfile import rclpy only when called.
 """
 
-from cyl_arm_ga.bag import yaml_format
+from cyl_arm_bag import yaml_format
 
 
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}

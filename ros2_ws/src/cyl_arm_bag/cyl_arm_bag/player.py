@@ -10,8 +10,8 @@ With `clock_hz` the bag time is also published on `/clock` (rosgraph_msgs/Clock)
 import threading
 import time
 
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag import qos as qos_format
+from cyl_arm_bag import definitions
+from cyl_arm_bag import qos as qos_format
 
 
 _POLL = 0.05  # s: how soon a pause or stop takes effect while waiting for a message

@@ -10,8 +10,8 @@ time (the node's ROS time when `use_sim_time` is set), `publish_time` its source
 import re
 import time
 
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag import qos as qos_format
+from cyl_arm_bag import definitions
+from cyl_arm_bag import qos as qos_format
 
 
 RECORD_DEPTH = 10_000  # far deeper than rosbag2's 10: a Python callback lags a lockstep loop
