@@ -1,8 +1,13 @@
 """The workspace as a user meets it: colcon sees four ament_python packages, `ros2 pkg`
-and `ros2 run` find their executables, and the packages' manifests parse under catkin_pkg."""
+and `ros2 run` find their executables, and the packages' manifests parse under catkin_pkg.
 
+And its layering, read from the source: no package imports one above it, in production code
+and tests alike, and the generic `ros2` command imports nothing of the application."""
+
+import ast
 import os
 import subprocess
+import textwrap
 
 from catkin_pkg.package import parse_package
 import pytest
@@ -11,6 +16,59 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = {'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim'}, 'cyl_arm_smc': {'smc'},
             'cyl_arm_ga': {'optimizer', 'evaluate', 'compare'}}
+
+
+# The stack, bottom up. A package imports only packages on a lower layer: the bag library and
+# the plant at the bottom (the bag depends on nothing of the project), the controller on the
+# plant, the GA on all three. tests/ and bench/ stand above every package.
+LAYERS = {'cyl_arm_bag': 0, 'cyl_arm_sim': 0, 'cyl_arm_smc': 1, 'cyl_arm_ga': 2}
+# The generic `ros2` command (tools/ros2cli) may use the bag library, nothing else.
+TOOL = 'cyl_arm_ros2'
+TOOL_MAY_IMPORT = {'cyl_arm_bag'}
+# Upward imports known today, each to be moved to tests/ by the owner of the file; the test
+# below fails as soon as one is gone, so that this list only shrinks.
+KNOWN_UPWARD = {
+    # two system tests (ROS episode == twin) in the smc package's node test
+    ('ros2_ws/src/cyl_arm_smc/test/test_smc_node.py', 'cyl_arm_ga'),
+}
+
+
+def imported_top_levels(source):
+    """The top-level names a module imports anywhere (functions too), including
+    `importlib.import_module('x')` and `__import__('x')` with a literal name."""
+    names = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split('.')[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names.add(node.module.split('.')[0])
+        elif (isinstance(node, ast.Call) and node.args
+              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)
+              and getattr(node.func, 'attr', getattr(node.func, 'id', None))
+              in ('import_module', '__import__')):
+            names.add(node.args[0].value.split('.')[0])
+    return names
+
+
+def layer_violations(root):
+    """(file, imported package) for every import that points up the stack or sideways."""
+    owners = [(os.path.join('ros2_ws', 'src', package), package) for package in LAYERS]
+    owners.append((os.path.join('tools', 'ros2cli'), TOOL))
+    violations = set()
+    for directory, owner in owners:
+        for base, dirs, files in os.walk(os.path.join(root, directory)):
+            dirs[:] = [d for d in dirs if d not in ('build', 'install', 'log', '__pycache__')]
+            for name in (f for f in files if f.endswith('.py')):
+                path = os.path.join(base, name)
+                with open(path, encoding='utf-8') as stream:
+                    imported = imported_top_levels(stream.read()) - {owner}
+                if owner == TOOL:
+                    bad = imported & (set(LAYERS) - TOOL_MAY_IMPORT)
+                else:
+                    bad = {p for p in imported & set(LAYERS) if LAYERS[p] >= LAYERS[owner]}
+                bad |= imported & ({TOOL} if owner != TOOL else set())
+                violations.update((os.path.relpath(path, root), p) for p in bad)
+    return violations
 
 
 def run(*cmd, timeout=60, **kwargs):
@@ -43,6 +101,51 @@ def test_dependencies_point_down_the_stack_only():
     assert 'cyl_arm_ga' not in depends['cyl_arm_smc']
     assert 'cyl_arm_sim' in depends['cyl_arm_smc']
     assert {'cyl_arm_bag', 'cyl_arm_sim', 'cyl_arm_smc'} <= depends['cyl_arm_ga']
+
+
+def test_every_package_has_a_place_in_the_stack():
+    assert set(LAYERS) == set(PACKAGES)
+
+
+def test_no_package_imports_one_above_it_and_ros2_imports_no_application():
+    violations = layer_violations(ROOT) - KNOWN_UPWARD
+    assert not violations, 'imports up the stack: ' + ', '.join(
+        f'{path} imports {package}' for path, package in sorted(violations))
+
+
+def test_each_known_upward_import_is_still_there():
+    gone = KNOWN_UPWARD - layer_violations(ROOT)
+    assert not gone, f'fixed, remove from KNOWN_UPWARD: {sorted(gone)}'
+
+
+def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):
+    """Control experiment on a synthetic tree: each kind of violation is found, a downward
+    import and a package's import of itself are not."""
+    files = {
+        'ros2_ws/src/cyl_arm_sim/test/test_up.py': 'from cyl_arm_ga.twin import Twin\n',
+        'ros2_ws/src/cyl_arm_sim/cyl_arm_sim/side.py': 'import cyl_arm_bag\n',
+        'ros2_ws/src/cyl_arm_bag/cyl_arm_bag/late.py': textwrap.dedent("""\
+            import importlib
+            def load():
+                return importlib.import_module('cyl_arm_smc.laws')
+            """),
+        'ros2_ws/src/cyl_arm_smc/cyl_arm_smc/down.py': 'from cyl_arm_sim import model\n',
+        'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/own.py': 'from cyl_arm_ga import metrics\n',
+        'tools/ros2cli/cyl_arm_ros2/command/x.py': 'from cyl_arm_bag import BagReader\n'
+                                                   'from cyl_arm_ga.bag import BagWriter\n',
+        'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/tool.py': 'import cyl_arm_ros2.cli\n',
+    }
+    for relative, text in files.items():
+        path = tmp_path / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    assert layer_violations(str(tmp_path)) == {
+        ('ros2_ws/src/cyl_arm_sim/test/test_up.py', 'cyl_arm_ga'),
+        ('ros2_ws/src/cyl_arm_sim/cyl_arm_sim/side.py', 'cyl_arm_bag'),
+        ('ros2_ws/src/cyl_arm_bag/cyl_arm_bag/late.py', 'cyl_arm_smc'),
+        ('tools/ros2cli/cyl_arm_ros2/command/x.py', 'cyl_arm_ga'),
+        ('ros2_ws/src/cyl_arm_ga/cyl_arm_ga/tool.py', TOOL),
+    }
 
 
 def test_ros2_pkg_executables_lists_every_executable():

@@ -1,5 +1,7 @@
 """The numerical cores are ROS-free (STYLE.md, "Numerical cores"): importing and running them
-in a fresh interpreter loads no rclpy, no message package and no plotting library."""
+in a fresh interpreter loads no rclpy, no message package and no plotting library.
+
+A system test (it imports the cores of every package), so it lives above the packages."""
 
 import json
 import os
