@@ -18,7 +18,6 @@ from std_msgs.msg import String
 
 from cyl_arm_ga.comparison_bag import EPISODE_TOPIC
 from cyl_arm_ga.comparison_bag import GA_TOPIC
-from cyl_arm_ga.comparison_bag import json_safe
 from cyl_arm_ga.comparison_bag import RUN_TOPIC
 from cyl_arm_ga.comparison_bag import scenario_record
 from cyl_arm_ga.metrics import METRICS
@@ -27,6 +26,7 @@ from cyl_arm_ga.optimization import genes_dict
 from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
+from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.presets import load_preset

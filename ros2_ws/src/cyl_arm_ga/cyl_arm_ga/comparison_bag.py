@@ -32,6 +32,7 @@ from cyl_arm_bag import BagReader
 from cyl_arm_ga.metrics import episode_metrics
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_sim.scenarios import Scenario
 from cyl_arm_smc.reference import paper_reference
 from cyl_arm_smc.reference import reference_samples
@@ -48,19 +49,6 @@ MATCH_TOLERANCE_NS = 200_000_000
 # The smc's diagnostics of an episode arrive after its first state (one process's receive
 # times of two topics may invert by a little).
 JITTER_NS = 1_000_000
-
-
-def json_safe(value):
-    """Strict JSON: inf and nan as None, numpy values as Python ones."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if hasattr(value, 'tolist'):
-        return json_safe(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def scenario_record(scenario):

@@ -9,14 +9,13 @@ Bad arguments exit with code 2 and a message naming the problem.
 """
 
 import argparse
-import json
-import math
 import statistics
 import sys
 import time
 
 import yaml
 
+from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
@@ -82,17 +81,6 @@ def controller_from_args(args, parser):
         parser.error(str(error))
 
 
-def _clean(value):
-    """JSON has no inf/nan: write them as strings so the output stays strict JSON."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, list):
-        return [_clean(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    return value
-
-
 def run_twin(scenario, config, repeat):
     twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
                 phi_s=config.phi_s, phi_r=config.phi_r)
@@ -156,7 +144,7 @@ def main(argv=None):
         **episode.metrics, 'fitness': episode.fitness, 'diverged': episode.diverged,
         'reason': episode.reason, 'diverged_at': episode.diverged_at,
         'steps': episode.steps, 'wall_time_s': wall}
-    print(json.dumps(_clean(report), indent=2))
+    print(dumps(report, indent=2))
     return 0
 
 

@@ -10,7 +10,7 @@ import json
 import os
 
 from cyl_arm_ga import figures
-from cyl_arm_ga.comparison_bag import json_safe
+from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_smc.laws import GENE_NAMES
 
 

@@ -7,10 +7,10 @@ any moment leaves either the previous or the new version, never half a file.
 import csv
 import io
 import json
-import math
 import os
 import tempfile
 
+from cyl_arm_ga.strict_json import dumps
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import write_parameter_file
 
@@ -32,16 +32,6 @@ FILE_MODE = _file_mode()
 
 class RunDirectoryError(Exception):
     """The output directory cannot be used (not writable, full, not a run to resume)."""
-
-
-def _json_default(value):
-    if hasattr(value, 'tolist'):
-        return value.tolist()
-    raise TypeError(f'not JSON serialisable: {type(value).__name__}')
-
-
-def _finite_or_none(value):
-    return value if isinstance(value, float) and math.isfinite(value) else None
 
 
 class RunDirectory:
@@ -88,7 +78,7 @@ class RunDirectory:
             raise
 
     def write_json(self, name, data):
-        self.write_text(name, json.dumps(data, indent=2, default=_json_default) + '\n')
+        self.write_text(name, dumps(data, indent=2) + '\n')
 
     def read_json(self, name):
         with open(self.file(name)) as stream:

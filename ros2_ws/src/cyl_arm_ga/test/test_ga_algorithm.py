@@ -54,6 +54,7 @@ def test_paper_defaults():
     ({'max_evaluations': -1}, 'max_evaluations'),
     ({'stall_generations': 0}, 'stall_generations'),
     ({'fitness_limit': float('nan')}, 'fitness_limit'),
+    ({'fitness_limit': float('inf')}, 'fitness_limit must be a number or -inf'),
     ({'crossover': 'uniform'}, 'crossover'),
     ({'crossover': ()}, 'crossover'),
     ({'reset_rate': 2.0}, 'reset_rate'),
@@ -159,6 +160,13 @@ def test_checkpoint_after_any_tell_resumes_bit_identically(stop_after, settings)
     assert resumed.history == full.history
     assert (resumed.stop_reason, resumed.generation, resumed.evaluations) == (
         full.stop_reason, full.generation, full.evaluations)
+
+
+def test_non_finite_options_come_back_from_strict_json():
+    options = GAOptions(seed=2, fitness_limit=-np.inf, function_tolerance=np.inf)
+    text = json.dumps(GA(options).state_dict(), allow_nan=False)
+    assert '"fitness_limit": null' in text
+    assert GA.from_state_dict(json.loads(text)).options == options
 
 
 def test_checkpoint_between_ask_and_tell_returns_the_same_batch():

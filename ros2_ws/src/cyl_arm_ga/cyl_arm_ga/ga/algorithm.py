@@ -61,6 +61,8 @@ import numpy as np
 from cyl_arm_ga.ga import operators as op
 from cyl_arm_ga.ga.termination import MESSAGES
 from cyl_arm_ga.ga.termination import Termination
+from cyl_arm_ga.strict_json import json_safe
+from cyl_arm_ga.strict_json import number
 
 
 STATE_VERSION = 1
@@ -353,11 +355,11 @@ class GA:
 
     # ---- checkpoints -----------------------------------------------------------------------
     def state_dict(self):
-        """The whole state as strict JSON types (+inf fitness as None); see from_state_dict."""
+        """The whole state as strict JSON types (non-finite numbers as None, as
+        `cyl_arm_ga.strict_json` writes them); see from_state_dict."""
         return {
             'version': STATE_VERSION,
-            'options': {k: v if not isinstance(v, float) or math.isfinite(v) else repr(v)
-                        for k, v in asdict(self.options).items()},
+            'options': json_safe(asdict(self.options)),
             'rng': self._rng.bit_generator.state,
             'generation': self.generation,
             'evaluations': self.evaluations,
@@ -379,8 +381,11 @@ class GA:
         """The GA that `state_dict()` described, continuing exactly where it was taken."""
         if state.get('version') != STATE_VERSION:
             raise ValueError(f"unsupported GA state version {state.get('version')!r}")
-        options = {k: float(v) if k in ('fitness_limit', 'function_tolerance') else v
-                   for k, v in state['options'].items()}
+        # The only non-finite values these options admit: -inf (no fitness limit) and +inf.
+        options = dict(state['options'],
+                       fitness_limit=number(state['options']['fitness_limit'], -math.inf),
+                       function_tolerance=number(state['options']['function_tolerance'],
+                                                 math.inf))
         ga = cls(GAOptions(**options))
         ga._rng.bit_generator.state = state['rng']
         ga.generation = state['generation']
@@ -401,16 +406,13 @@ class GA:
 
 def _to_json(a):
     """Array or float -> nested lists of floats, +inf as None (the only non-finite value)."""
-    if a is None:
-        return None
-    a = np.asarray(a, dtype=float)
-    return np.where(np.isfinite(a), a, None).tolist()
+    return None if a is None else json_safe(np.asarray(a, dtype=float))
 
 
 def _from_json(values, scalar=False):
     """Inverse of _to_json (None -> +inf); None stays None for a missing array."""
     if scalar:
-        return math.inf if values is None else float(values)
+        return number(values, math.inf)
     if values is None:
         return None
     a = np.array(values, dtype=float)   # None -> nan

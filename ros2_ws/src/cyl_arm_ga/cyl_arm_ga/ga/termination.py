@@ -53,8 +53,10 @@ class Termination:
         count('max_generations', 0)
         count('stall_generations', 1)
         count('max_evaluations', 0)
-        if math.isnan(self.fitness_limit):
-            raise ValueError('fitness_limit must not be NaN (-inf: no limit)')
+        # +inf would stop before any search, and a checkpoint writes -inf and +inf alike as null
+        if math.isnan(self.fitness_limit) or self.fitness_limit == math.inf:
+            raise ValueError(f'fitness_limit must be a number or -inf (no limit), '
+                             f'got {self.fitness_limit}')
         if not self.function_tolerance >= 0.0:
             raise ValueError(f'function_tolerance must be >= 0, got {self.function_tolerance}')
 
