@@ -80,10 +80,3 @@ def stop_process(process, timeout=5.0):
     except (ProcessLookupError, PermissionError):
         pass
     return process.wait()
-
-
-def cpu_seconds(pid):
-    """User + system CPU time of a process so far (from /proc/<pid>/stat)."""
-    with open(f'/proc/{pid}/stat') as stream:
-        fields = stream.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')

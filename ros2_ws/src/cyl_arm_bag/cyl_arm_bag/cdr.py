@@ -75,12 +75,6 @@ def _layout(message):
         return None
 
 
-def serialized_length(message):
-    """Bytes of the CDR serialization of `message`, header included; None if not computable."""
-    layout = _layout(message)
-    return None if layout is None else layout[0]
-
-
 def trim(data, message):
     """`data` (serialize_message of `message`) cut to the exact CDR length, padding zeroed."""
     layout = _layout(message)

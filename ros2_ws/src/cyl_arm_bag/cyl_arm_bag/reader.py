@@ -169,16 +169,6 @@ class BagReader:
             for _, _, _, topic, message in heapq.merge(*streams):
                 yield BagMessage(topic, message.data, message.log_time, message.publish_time)
 
-    def message_definitions(self):
-        """{type: (encoding, text)} of the schemas stored in the files."""
-        found = {}
-        with contextlib.ExitStack() as stack:
-            for path in self.file_paths:
-                summary = _open_mcap(path, stack).get_summary()
-                for schema in (summary.schemas.values() if summary else ()):
-                    found.setdefault(schema.name, (schema.encoding, schema.data.decode()))
-        return found
-
     def deserialized(self, topics=None, start_time=None, end_time=None):
         """Iterate (topic, message object, log_time), deserialized with rclpy."""
         from rclpy.serialization import deserialize_message

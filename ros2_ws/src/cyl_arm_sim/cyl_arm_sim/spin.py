@@ -1,8 +1,7 @@
 """How the nodes run and spin: the executor is chosen here, once for all of them.
 
-The default is rclpy's experimental EventsExecutor: a lockstep step costs 823 µs with it
-against 1002 µs with the SingleThreadedExecutor (bench/, figure 3, quiet 2-core VM; 1219
-against 2731 µs under heavy load). In this Jazzy build its own
+The default is rclpy's experimental EventsExecutor: a lockstep step costs less with it than
+with the SingleThreadedExecutor (bench/README.md, figure 3). In this Jazzy build its own
 `spin()` executes no callback at all (no subscription, timer or service: hence the earlier
 "parameter calls are never answered") and ignores shutdown, while `spin_once()` works,
 services included, so it is driven here by a `spin_once()` loop. CYL_ARM_EXECUTOR=single

@@ -40,10 +40,8 @@ Search space and operators (functions in `operators`, choices and parameters in 
   genes, SPEC 5) are what scattered crossover keeps whole and ratio moves act on; with no
   groups both reduce to their plain forms (gene-by-gene scattered crossover, no ratio moves).
 
-Measured on the real objective (ISE of scenario `paper`, 2680 evaluations, seeds 0-29):
-median best 3.61e-3, worst 3.94e-3, i.e. 0.089x and 0.098x the ISE of the paper's Table 2
-gains (0.0404); SciPy's differential_evolution with the same budget (seeds 0-4) reaches a
-median of 0.33 searching the genes themselves and 0.011 searching their log10.
+How well these choices search the real objective, against SciPy's differential evolution
+and CMA-ES at the paper's budget, is measured in bench/ (bench/README.md, figure 4).
 
 Randomness: one `numpy.random.Generator` (`numpy.random.default_rng(seed)`) drives the whole
 run. The same seed gives a bit-identical run. `state_dict()` / `GA.from_state_dict()` capture
