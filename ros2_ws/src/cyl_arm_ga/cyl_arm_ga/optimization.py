@@ -4,7 +4,6 @@ ROS-aware but node-agnostic: it is given the node, an executor to spin, and vali
 settings (see optimizer_node). The GA itself (cyl_arm_ga.ga) knows nothing of ROS.
 """
 
-import json
 import math
 import os
 import time
@@ -18,6 +17,7 @@ from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
+from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
@@ -186,7 +186,7 @@ class OptimizationRun:
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
         self.episodes_recorded += 1
         start_ns = episode.samples[0][0] if episode.samples else time.time_ns()
-        marker = String(data=json.dumps({
+        marker = String(data=dumps({
             'episode': self.episodes_recorded, 'generation': self.ga.generation + 1,
             'worker': namespace, 'gains': genes_dict(config.genes), 'law': config.law,
             'scenario': self.scenario.name, 'fitness': episode.fitness,
