@@ -107,6 +107,16 @@ def test_every_package_has_a_place_in_the_stack():
     assert set(LAYERS) == set(PACKAGES)
 
 
+def test_every_package_has_a_readme_and_a_line_in_the_readme_layout():
+    with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
+        readme = stream.read()
+    layout = readme[readme.index('\n## Layout\n'):]
+    layout = layout[:layout.index('\n## ', 1)]
+    for package in PACKAGES:
+        assert os.path.isfile(os.path.join(ROOT, 'ros2_ws', 'src', package, 'README.md')), package
+        assert f'ros2_ws/src/{package}/{package}' in layout, package
+
+
 def test_no_package_imports_one_above_it_and_ros2_imports_no_application():
     violations = layer_violations(ROOT) - KNOWN_UPWARD
     assert not violations, 'imports up the stack: ' + ', '.join(
