@@ -15,12 +15,12 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import yaml
 
-from cyl_arm_ga.bag import definitions
-from cyl_arm_ga.bag import qos as qos_format
-from cyl_arm_ga.bag.metadata import BagMetadata
-from cyl_arm_ga.bag.metadata import FileInfo
-from cyl_arm_ga.bag.metadata import METADATA_FILENAME
-from cyl_arm_ga.bag.metadata import TopicInfo
+from cyl_arm_bag import definitions
+from cyl_arm_bag import qos as qos_format
+from cyl_arm_bag.metadata import BagMetadata
+from cyl_arm_bag.metadata import FileInfo
+from cyl_arm_bag.metadata import METADATA_FILENAME
+from cyl_arm_bag.metadata import TopicInfo
 
 
 class BagMessage(NamedTuple):
@@ -168,16 +168,6 @@ class BagReader:
                          log_time_order=True))))
             for _, _, _, topic, message in heapq.merge(*streams):
                 yield BagMessage(topic, message.data, message.log_time, message.publish_time)
-
-    def message_definitions(self):
-        """{type: (encoding, text)} of the schemas stored in the files."""
-        found = {}
-        with contextlib.ExitStack() as stack:
-            for path in self.file_paths:
-                summary = _open_mcap(path, stack).get_summary()
-                for schema in (summary.schemas.values() if summary else ()):
-                    found.setdefault(schema.name, (schema.encoding, schema.data.decode()))
-        return found
 
     def deserialized(self, topics=None, start_time=None, end_time=None):
         """Iterate (topic, message object, log_time), deserialized with rclpy."""
