@@ -84,3 +84,34 @@ class Termination:
         if self.stalled(best):
             return 'stall'
         return None
+
+
+@dataclass(frozen=True)
+class BudgetTermination:
+    """When a multi-objective run stops: on its budget only.
+
+    A front has no single best value to stall on or to compare with a fitness limit, so of
+    the tests above only 'max_evaluations' (checked first) and 'max_generations' apply.
+    """
+
+    max_generations: int = 100
+    max_evaluations: int = 0  # 0: no cap
+
+    def __post_init__(self):
+        for name in ('max_generations', 'max_evaluations'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0):
+                raise ValueError(f'{name} must be an integer >= 0, got {v!r}')
+
+    def remaining(self, evaluations):
+        """How many more evaluations the cap allows (None: no cap)."""
+        if self.max_evaluations == 0:
+            return None
+        return max(0, self.max_evaluations - evaluations)
+
+    def reason(self, generation, evaluations):
+        if self.max_evaluations and evaluations >= self.max_evaluations:
+            return 'max_evaluations'
+        if generation >= self.max_generations:
+            return 'max_generations'
+        return None
