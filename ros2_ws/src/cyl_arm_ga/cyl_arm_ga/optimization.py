@@ -38,7 +38,28 @@ def genes_dict(genes):
     return {name: float(value) for name, value in zip(GENE_NAMES, genes)}
 
 
+def tuned_for_deployment(scenario):
+    """Whether gains tuned in `scenario` met the delay and limits of a real loop (SPEC 4.1)."""
+    return (getattr(scenario, 'actuation_delay', 0) >= 1
+            and all(math.isfinite(v) for v in getattr(scenario, 'actuator_limit', [math.inf])))
+
+
+def deployment_warning(scenario):
+    """Lines that say where gains tuned without delay and limits may run, and how to tune
+    gains that a real loop can run; empty for a deployment scenario."""
+    if tuned_for_deployment(scenario):
+        return []
+    return [f'Tuned without actuation delay or actuator limits (scenario {scenario.name}): '
+            f'run these gains only in the',
+            f'lockstep loop (ros2 run cyl_arm_sim sim --ros-args -p scenario:={scenario.name} '
+            f'-p mode:=lockstep);',
+            'in a realtime loop they may diverge. Gains for a real loop (SPEC 5.1):',
+            'ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)']
+
+
 class OptimizationRun:
+    objective = 'ise'
+
     def __init__(self, node, executor, settings, out=print):
         self.node = node
         self.executor = executor
@@ -274,7 +295,9 @@ class OptimizationRun:
         }
         self.directory.write_json('result.json', result)
         self.directory.write_best_gains(
-            best, f'GA best gains, scenario {self.scenario.name}, seed {s["seed"]}: '
-                  f'ISE {ga.best_f:.10g} ({ga.stop_reason})\n'
-                  f'ros2 run cyl_arm_smc smc --ros-args --params-file best_gains.yaml')
+            best, '\n'.join([f'GA best gains, scenario {self.scenario.name}, seed {s["seed"]}: '
+                             f'ISE {ga.best_f:.10g} ({ga.stop_reason})',
+                             *deployment_warning(self.scenario),
+                             'ros2 run cyl_arm_smc smc --ros-args --params-file '
+                             'best_gains.yaml']))
         return result

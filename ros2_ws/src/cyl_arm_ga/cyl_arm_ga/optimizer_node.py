@@ -28,10 +28,19 @@ from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 
 from cyl_arm_ga.ga import GAOptions
+from cyl_arm_ga.optimization import deployment_warning
 from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.optimization import VerificationError
+from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
+from cyl_arm_ga.pareto import DEFAULT_POPULATION
+from cyl_arm_ga.pareto import DEFAULT_SCENARIO
+from cyl_arm_ga.pareto import ParetoSettings
+from cyl_arm_ga.pareto_run import pareto_summary
+from cyl_arm_ga.pareto_run import ParetoRun
 from cyl_arm_ga.ros_evaluation import NoWorkers
+from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import GENE_NAMES
 
@@ -39,6 +48,7 @@ from cyl_arm_smc.laws import GENE_NAMES
 EVALUATIONS = ('twin', 'ros')
 VERIFY = ('none', 'final', 'improvements')
 RECORD = ('none', 'best', 'all')
+OBJECTIVES = ('ise', 'pareto')
 
 
 class Stop(Exception):
@@ -55,11 +65,20 @@ class OptimizerNode(Node):
         d = GAOptions()
         declare = self.declare_parameter
         for name, default, description in (
-                ('scenario', 'paper', 'Scenario of every episode (config/scenarios.yaml)'),
+                ('objective', 'ise', "'ise' (the paper's: ISE in one scenario) or 'pareto' "
+                 '(tuning for deployment: mean ISE and mean chattering over a plant set)'),
+                ('scenario', '', 'Scenario of every episode (config/scenarios.yaml; '
+                 'default: paper for ise, 1khz_deploy for pareto)'),
+                ('plants', 8, 'pareto: plants in the tuning set (SPEC 4.1)'),
+                ('plant_seed', 1, 'pareto: seed of the tuning plant set'),
                 ('law', 'smc', "Control law tuned: 'smc' or 'fuzzy_smc'"),
                 ('boundary_layer', 0.0, 'Boundary layer φ of smc (0: sign)'),
-                ('population_size', d.population_size, 'Individuals per generation'),
-                ('max_generations', d.max_generations, 'Stop after this many generations'),
+                ('population_size', 0,
+                 f'Individuals per generation (0: {d.population_size} for ise, '
+                 f'{DEFAULT_POPULATION} for pareto)'),
+                ('max_generations', -1,
+                 f'Stop after this many generations (-1: {d.max_generations} for ise, '
+                 f'{DEFAULT_GENERATIONS} for pareto)'),
                 ('max_evaluations', 0, 'Stop after this many episodes (0: no cap)'),
                 ('crossover_fraction', d.crossover_fraction,
                  'Share of the non-elite children made by crossover (the rest by mutation)'),
@@ -85,6 +104,11 @@ class OptimizerNode(Node):
                                                            read_only=True))
             except ParameterException as error:  # e.g. -p population_size:=abc
                 raise SettingsError(f'parameter {name}: {error}') from None
+        # Unset by default (any number when given): the fuzzy_smc preset's mean chattering.
+        declare('chattering_limit', None, ParameterDescriptor(
+            description='pareto: the chosen point has mean chattering <= this '
+                        "(default: the fuzzy_smc preset's over the tuning plants)",
+            read_only=True, dynamic_typing=True))
         self.progress = {
             'generation': self.create_publisher(Int64, '~/generation', 10),
             'evaluations': self.create_publisher(Int64, '~/evaluations', 10),
@@ -93,6 +117,8 @@ class OptimizerNode(Node):
             'worst': self.create_publisher(Float64, '~/worst_fitness', 10),
             'best_x': self.create_publisher(Float64MultiArray, '~/best_genes', 10),
             'elapsed_s': self.create_publisher(Float64, '~/elapsed', 10),
+            'best_chattering': self.create_publisher(Float64, '~/best_chattering', 10),
+            'hypervolume': self.create_publisher(Float64, '~/hypervolume', 10),
         }
         self.episode_publisher = self.create_publisher(String, '~/episode', 10)
 
@@ -113,12 +139,16 @@ class OptimizerNode(Node):
     def publish_progress(self, row):
         for key in ('generation', 'evaluations'):
             self.progress[key].publish(Int64(data=int(row[key])))
-        for key in ('best', 'mean', 'worst', 'elapsed_s'):
+        for key in ('best', 'mean', 'worst', 'elapsed_s', 'best_chattering', 'hypervolume'):
+            if key not in row:   # the last two: objective pareto only
+                continue
             value = row[key]
             self.progress[key].publish(Float64(data=float(value if value is not None
                                                           else math.inf)))
         genes = Float64MultiArray(data=[float(v) for v in row['best_x']])
-        genes.layout.dim = [MultiArrayDimension(label=','.join(GENE_NAMES), size=9, stride=9)]
+        names = row.get('gene_names', GENE_NAMES)
+        genes.layout.dim = [MultiArrayDimension(label=','.join(names), size=len(names),
+                                                stride=len(names))]
         self.progress['best_x'].publish(genes)
 
 
@@ -126,6 +156,22 @@ def validate_settings(s, namespace='/'):
     def need(ok, name, message):
         if not ok:
             raise SettingsError(f'parameter {name}: {message}, got {s[name]!r}')
+    need(s['objective'] in OBJECTIVES, 'objective',
+         "one of 'ise' (the paper's) or 'pareto' (tuning for deployment)")
+    pareto = s['objective'] == 'pareto'
+    defaults = GAOptions()
+    if not s['scenario']:
+        s['scenario'] = DEFAULT_SCENARIO if pareto else 'paper'
+    if s['population_size'] == 0:
+        s['population_size'] = DEFAULT_POPULATION if pareto else defaults.population_size
+    if s['max_generations'] == -1:
+        s['max_generations'] = DEFAULT_GENERATIONS if pareto else defaults.max_generations
+    need(s['plants'] >= 1, 'plants', 'an integer >= 1 (plants in the tuning set)')
+    need(s['plant_seed'] >= 0, 'plant_seed', 'an integer >= 0')
+    limit = s['chattering_limit']
+    need(limit is None or (isinstance(limit, (int, float)) and not isinstance(limit, bool)
+                           and not math.isnan(limit) and limit >= 0), 'chattering_limit',
+         "a number >= 0 (unset: the fuzzy_smc preset's mean chattering)")
     scenarios = load_scenarios()
     need(s['scenario'] in scenarios, 'scenario', f'one of {", ".join(sorted(scenarios))}')
     need(s['law'] in ('smc', 'fuzzy_smc'), 'law', "'smc' or 'fuzzy_smc'")
@@ -149,6 +195,10 @@ def validate_settings(s, namespace='/'):
          'absolute namespaces like /w1')
     s['worker_namespaces'] = namespaces
     s['workers'] = len(namespaces) if not s['spawn_workers'] else s['workers']
+    if not s['output_dir']:
+        s['output_dir'] = os.path.join('runs', datetime.now().strftime('%Y-%m-%d_%H-%M-%S'))
+    if pareto:
+        return _pareto_settings(s, need)
     try:
         s['ga'] = GAOptions(
             population_size=s['population_size'], max_generations=s['max_generations'],
@@ -159,8 +209,25 @@ def validate_settings(s, namespace='/'):
             seed=s['seed'])
     except ValueError as error:
         raise SettingsError(f'GA settings: {error}') from None
-    if not s['output_dir']:
-        s['output_dir'] = os.path.join('runs', datetime.now().strftime('%Y-%m-%d_%H-%M-%S'))
+    return s
+
+
+def _pareto_settings(s, need):
+    """objective pareto: the plant set is evaluated on the twin, φ is a gene of `smc`."""
+    need(s['evaluation'] == 'twin', 'evaluation',
+         "'twin' for objective pareto (plant sets are evaluated in process)")
+    need(s['law'] == 'smc', 'law', "'smc' for objective pareto (its boundary layer is a gene)")
+    need(s['boundary_layer'] == 0.0, 'boundary_layer',
+         'unset for objective pareto (the boundary layer is the tenth gene)')
+    try:
+        s['pareto'] = ParetoSettings(
+            scenario=s['scenario'], plants=s['plants'], plant_seed=s['plant_seed'],
+            chattering_limit=None if s['chattering_limit'] is None
+            else float(s['chattering_limit']),
+            population_size=s['population_size'], max_generations=s['max_generations'],
+            max_evaluations=s['max_evaluations'], seed=s['seed'])
+    except ValueError as error:
+        raise SettingsError(str(error)) from None
     return s
 
 
@@ -181,12 +248,28 @@ def summary(result, directory):
               f'{result["evaluations"]} evaluations, {result["wall_time_s"]:.1f} s',
               f'Run directory: {directory}',
               '  result.json, history.csv, best_gains.yaml, checkpoint.json'
-              + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else ''),
-              f'  ros2 run cyl_arm_smc smc --ros-args --params-file '
-              f'{os.path.join(directory, "best_gains.yaml")}']
+              + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else '')]
+    lines += [f'  {line}' for line in deployment_warning(get_scenario(result['scenario']))]
+    lines.append(f'  ros2 run cyl_arm_smc smc --ros-args --params-file '
+                 f'{os.path.join(directory, "best_gains.yaml")}')
     if os.path.isdir(os.path.join(directory, 'bag')):
         lines.append(f'  ros2 bag info {os.path.join(directory, "bag")}')
     return '\n'.join(lines)
+
+
+def make_run(node, executor, settings, out):
+    """The run of the objective asked for, or, to resume, of the checkpoint's objective."""
+    objective = settings['objective']
+    if settings['resume']:
+        try:
+            checkpoint = RunDirectory(settings['output_dir']).read_checkpoint()
+            objective = checkpoint.get('objective', 'ise')
+        except (OSError, ValueError):
+            pass   # RunDirectory.prepare says what is wrong with the directory
+    if objective == 'pareto':
+        settings.setdefault('pareto', ParetoSettings())
+        return ParetoRun(node, settings, out)
+    return OptimizationRun(node, executor, settings, out)
 
 
 def _stopped(stop, run):
@@ -213,10 +296,11 @@ def main(args=None):
         settings = node.settings()
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
-        run = OptimizationRun(node, executor, settings, out=lambda text: print(text, flush=True))
+        run = make_run(node, executor, settings, out=lambda text: print(text, flush=True))
         run.open()
         result = run.run()
-        print(summary(result, run.directory.path), flush=True)
+        closing = pareto_summary if run.objective == 'pareto' else summary
+        print(closing(result, run.directory.path), flush=True)
     except (SettingsError, RunDirectoryError) as error:
         print(f'optimizer: {error}', file=sys.stderr)
         code = 2

@@ -110,6 +110,14 @@ class RunDirectory:
                              *row['best_x']])
         self.write_text('history.csv', stream.getvalue())
 
+    def write_rows(self, name, fields, rows):
+        """A CSV file: a header of `fields`, then one line per row (a sequence of values)."""
+        stream = io.StringIO()
+        writer = csv.writer(stream, lineterminator='\n')
+        writer.writerow(fields)
+        writer.writerows(rows)
+        self.write_text(name, stream.getvalue())
+
     def write_best_gains(self, config, comment):
         descriptor, temporary = tempfile.mkstemp(dir=self.path, prefix='.best_gains.')
         os.close(descriptor)

@@ -1,0 +1,232 @@
+"""Tuning for deployment (SPEC 5.1), ROS-free: NSGA-II over a plant set on the twin.
+
+    result = tune_for_deployment(ParetoSettings())      # the defaults of SPEC 5.1
+    result.chosen_config                                # ControllerConfig to deploy
+    result.front_x, result.front_f                      # the front: genes, objectives
+
+Ten genes, c1 … c6, λ1 … λ3 and the boundary layer φ of the `smc` law. Two objectives over
+the tuning plant set (plants 0 … N−1 of seed `plant_seed`, SPEC 4.1): the mean ISE and the
+mean chattering. The constraint violation of a gain set is the number of plants it diverged
+on, so any gain set that diverges somewhere is dominated by every one that does not. The
+chosen point is the lowest mean ISE among front points whose mean chattering is at most
+`chattering_limit` (default: the fuzzy_smc preset's mean chattering over the same plants).
+
+`ParetoTuning` runs it one generation at a time (the optimizer node reports, publishes and
+checkpoints between generations); `tune_for_deployment` runs it to its end.
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+import math
+
+import numpy as np
+
+from cyl_arm_ga.ga import NSGA2
+from cyl_arm_ga.ga import NSGA2Options
+from cyl_arm_ga.twin import Twin
+from cyl_arm_sim.plant_sets import plant_set
+from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_smc.laws import ControllerConfig
+from cyl_arm_smc.laws import GENE_NAMES
+from cyl_arm_smc.presets import load_preset
+
+
+PARETO_GENE_NAMES = (*GENE_NAMES, 'boundary_layer')
+OBJECTIVES = ('mean_ise', 'mean_chattering')
+GAIN_BOUNDS = (1e-4, 100.0)          # SPEC 5
+BOUNDARY_LAYER_BOUNDS = (1e-4, 10.0)  # SPEC 5.1
+DEFAULT_SCENARIO = '1khz_deploy'
+DEFAULT_POPULATION = 40
+DEFAULT_GENERATIONS = 100
+COMPARED_PRESETS = ('conventional_smc', 'fuzzy_smc')
+
+
+def _is_int(v, low):
+    return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
+
+
+@dataclass(frozen=True)
+class ParetoSettings:
+    """What a deployment tuning depends on; ValueError names the parameter at fault."""
+
+    scenario: str = DEFAULT_SCENARIO
+    plants: int = 8
+    plant_seed: int = 1
+    chattering_limit: float | None = None   # None: the fuzzy_smc preset's, same plants
+    population_size: int = DEFAULT_POPULATION
+    max_generations: int = DEFAULT_GENERATIONS
+    max_evaluations: int = 0
+    seed: int = 0
+
+    def __post_init__(self):
+        def need(ok, name, message):
+            if not ok:
+                raise ValueError(f'parameter {name}: {message}, got {getattr(self, name)!r}')
+        need(_is_int(self.plants, 1), 'plants', 'an integer >= 1 (plants in the tuning set)')
+        need(_is_int(self.plant_seed, 0), 'plant_seed', 'an integer >= 0')
+        limit = self.chattering_limit
+        need(limit is None or (isinstance(limit, (int, float)) and not math.isnan(limit)
+                               and limit >= 0.0),
+             'chattering_limit', 'a number >= 0 (not NaN; unset: the fuzzy_smc preset\'s)')
+        need(_is_int(self.seed, 0), 'seed', 'an integer >= 0')
+        self.options()  # population, generations, evaluations
+
+    def options(self):
+        try:
+            return NSGA2Options(
+                n_genes=len(PARETO_GENE_NAMES),
+                lower=(GAIN_BOUNDS[0],) * 9 + (BOUNDARY_LAYER_BOUNDS[0],),
+                upper=(GAIN_BOUNDS[1],) * 9 + (BOUNDARY_LAYER_BOUNDS[1],),
+                population_size=self.population_size, max_generations=self.max_generations,
+                max_evaluations=self.max_evaluations, seed=self.seed, crowding='log')
+        except ValueError as error:
+            raise ValueError(f'NSGA-II settings: {error}') from None
+
+
+def config_of(genes, scenario):
+    """The smc ControllerConfig of ten genes (nine gains and φ) in `scenario`."""
+    genes = [float(v) for v in genes]
+    return ControllerConfig(genes=tuple(genes[:9]), law='smc', boundary_layer=genes[9],
+                            torque_limit=scenario.torque_limit)
+
+
+@dataclass
+class Evaluation:
+    """Objectives (n, 2), violation (n,) (plants diverged on) and the per-plant arrays."""
+
+    objectives: np.ndarray
+    violation: np.ndarray
+    ise: np.ndarray
+    chattering: np.ndarray
+    diverged: np.ndarray
+
+
+class PlantSetProblem:
+    """The two objectives of SPEC 5.1 on a plant set, evaluated on the twin (in parallel
+    over individuals and plants)."""
+
+    def __init__(self, scenario, plants, plant_seed):
+        self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
+        self.plants = plant_set(plant_seed, plants, base=self.scenario.plant_params())
+        self.twin = Twin(self.scenario, law='smc', plants=self.plants)
+
+    def __call__(self, X):
+        X = np.asarray(X, dtype=float)
+        result = self.twin.plant_set_objectives(X[:, :9], boundary_layers=X[:, 9])
+        objectives = np.column_stack([result.ise.mean(axis=1),
+                                      result.chattering.mean(axis=1)])
+        return Evaluation(objectives=objectives,
+                          violation=result.diverged.sum(axis=1).astype(float),
+                          ise=result.ise, chattering=result.chattering,
+                          diverged=result.diverged)
+
+    def preset(self, name):
+        """A preset's mean ISE, mean chattering and plants diverged on, on this set."""
+        config = load_preset(name)
+        twin = Twin(self.scenario, law=config.law, boundary_layer=config.boundary_layer,
+                    phi_s=config.phi_s, phi_r=config.phi_r, plants=self.plants)
+        result = twin.plant_set_objectives(np.asarray([config.genes]))
+        return {'mean_ise': float(result.ise.mean()),
+                'mean_chattering': float(result.chattering.mean()),
+                'diverged_plants': int(result.diverged.sum())}
+
+
+def choose(objectives, violation, limit):
+    """Index of the chosen point of a front: the lowest mean ISE among feasible points with
+    mean chattering <= limit; (index, True). If none meets the limit, the feasible point of
+    lowest chattering, (index, False); (None, False) if no point is feasible."""
+    objectives = np.asarray(objectives, dtype=float)
+    feasible = np.asarray(violation) <= 0.0
+    within = feasible & (objectives[:, 1] <= limit)
+    if within.any():
+        candidates = np.flatnonzero(within)
+        return int(candidates[np.argmin(objectives[candidates, 0])]), True
+    if feasible.any():
+        candidates = np.flatnonzero(feasible)
+        return int(candidates[np.argmin(objectives[candidates, 1])]), False
+    return None, False
+
+
+@dataclass
+class TuningResult:
+    """The outcome of a deployment tuning: the front and the chosen point."""
+
+    success: bool
+    message: str
+    stop_reason: str
+    front_x: np.ndarray          # (k, 10) genes
+    front_f: np.ndarray          # (k, 2) mean ISE, mean chattering
+    front_diverged: np.ndarray   # (k, P) bool
+    chosen: int | None           # index into the front
+    limit_met: bool
+    chattering_limit: float
+    chosen_config: ControllerConfig | None
+    presets: dict
+    generations: int
+    evaluations: int
+    history: list = field(default_factory=list)
+
+
+class ParetoTuning:
+    """NSGA-II on a PlantSetProblem, one generation per `step()`; resumable via state_dict."""
+
+    def __init__(self, settings, state=None):
+        self.settings = settings
+        self.problem = PlantSetProblem(settings.scenario, settings.plants, settings.plant_seed)
+        self.presets = {name: self.problem.preset(name) for name in COMPARED_PRESETS}
+        self.chattering_limit = (self.presets['fuzzy_smc']['mean_chattering']
+                                 if settings.chattering_limit is None
+                                 else float(settings.chattering_limit))
+        self.moga = NSGA2(settings.options()) if state is None else NSGA2.from_state_dict(state)
+
+    @property
+    def done(self):
+        return self.moga.done
+
+    def step(self):
+        """Evaluate one generation and tell it; returns its history row."""
+        evaluation = self.problem(self.moga.ask())
+        self.moga.tell(evaluation.objectives, evaluation.violation)
+        return self.moga.history[-1]
+
+    def chosen(self):
+        """(genes, objectives, limit_met) of the current front's chosen point, or Nones."""
+        x, f, cv = self.moga.front()
+        if x is None:
+            return None, None, False
+        index, met = choose(f, cv, self.chattering_limit)
+        return (None, None, False) if index is None else (x[index], f[index], met)
+
+    def state_dict(self):
+        return self.moga.state_dict()
+
+    def result(self):
+        x, f, cv = self.moga.front()
+        diverged = self.problem(x).diverged   # per-plant divergence of the front points
+        index, met = choose(f, cv, self.chattering_limit)
+        config = None if index is None else config_of(x[index], self.problem.scenario)
+        if index is None:
+            message = 'no gain set stayed bounded on every tuning plant'
+        elif met:
+            message = (f'chosen: the lowest mean ISE with mean chattering <= '
+                       f'{self.chattering_limit:.4g}')
+        else:
+            message = (f'no front point has mean chattering <= {self.chattering_limit:.4g}; '
+                       f'chosen: the front point of lowest chattering')
+        return TuningResult(
+            success=index is not None and met,
+            message=f'nsga-ii stopped because {self.moga.message}; {message}.',
+            stop_reason=self.moga.stop_reason, front_x=x, front_f=f, front_diverged=diverged,
+            chosen=index, limit_met=met, chattering_limit=self.chattering_limit,
+            chosen_config=config, presets=self.presets, generations=self.moga.generation,
+            evaluations=self.moga.evaluations, history=self.moga.history)
+
+
+def tune_for_deployment(settings=None, callback=None):
+    """Run the deployment tuning to its end; `callback(tuning)` after every generation."""
+    tuning = ParetoTuning(settings or ParetoSettings())
+    while not tuning.done:
+        tuning.step()
+        if callback is not None:
+            callback(tuning)
+    return tuning.result()

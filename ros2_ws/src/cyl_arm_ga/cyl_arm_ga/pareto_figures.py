@@ -1,0 +1,39 @@
+"""The front of a deployment tuning beside the presets, drawn headless (Agg, no pyplot)."""
+
+from matplotlib.figure import Figure
+import numpy as np
+
+
+PRESET_STYLE = {'conventional_smc': ('Conventional SMC', 'C2', 's'),
+                'fuzzy_smc': ('Fuzzy-SMC', 'C3', 'D')}
+
+
+def front_figure(front_f, chosen, presets, chattering_limit, title, path):
+    """Mean chattering (x) against mean ISE (y), log-log: the front, the chosen point, the
+    presets of `presets` (name -> {'mean_ise', 'mean_chattering'}) and the limit."""
+    figure = Figure(figsize=(7.0, 5.0), dpi=100)
+    ax = figure.add_subplot()
+    f = np.asarray(front_f, dtype=float)
+    order = np.argsort(f[:, 1])
+    ax.plot(f[order, 1], f[order, 0], 'o-', color='C0', markersize=4, linewidth=0.8,
+            label=f'front ({f.shape[0]} points)')
+    if chosen is not None:
+        ax.plot(f[chosen, 1], f[chosen, 0], '*', color='C1', markersize=16,
+                label=f'chosen: ISE {f[chosen, 0]:.4g}, chattering {f[chosen, 1]:.3g}')
+    for name, values in presets.items():
+        text, colour, marker = PRESET_STYLE.get(name, (name, 'C4', 'o'))
+        ax.plot(values['mean_chattering'], values['mean_ise'], marker, color=colour,
+                markersize=9, label=f'{text}: ISE {values["mean_ise"]:.4g}, '
+                                    f'chattering {values["mean_chattering"]:.3g}')
+    ax.axvline(chattering_limit, color='0.5', linestyle='--', linewidth=0.8,
+               label=f'chattering_limit {chattering_limit:.3g}')
+    ax.set_xscale('log')
+    ax.set_yscale('log')
+    ax.set_xlabel('mean chattering over the tuning plants (N/s, N·m/s)')
+    ax.set_ylabel('mean ISE over the tuning plants')
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which='both', alpha=0.3)
+    ax.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path)
+    return path

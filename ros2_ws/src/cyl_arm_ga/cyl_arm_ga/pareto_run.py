@@ -1,0 +1,225 @@
+"""One `objective:=pareto` optimizer run: the deployment tuning (cyl_arm_ga.pareto) with the
+run directory, the per-generation display and progress topics, checkpoint and resume.
+
+Node-agnostic like optimization.OptimizationRun: it is given the node (for its logger and
+progress publishers) and validated settings. Episodes run on the twin only.
+"""
+
+import math
+import os
+import time
+
+import numpy as np
+
+from cyl_arm_ga.ga.ranking import hypervolume_2d
+from cyl_arm_ga.pareto import OBJECTIVES
+from cyl_arm_ga.pareto import PARETO_GENE_NAMES
+from cyl_arm_ga.pareto import ParetoTuning
+from cyl_arm_ga.pareto_figures import front_figure
+from cyl_arm_ga.run_directory import RunDirectory
+
+
+HEADER_EVERY = 30
+HISTORY_FIELDS = ('generation', 'evaluations', 'feasible', 'front_size', 'chosen_mean_ise',
+                  'chosen_mean_chattering', 'hypervolume', 'elapsed_s', *PARETO_GENE_NAMES)
+RUN_SETTINGS = ('scenario', 'plants', 'plant_seed', 'chattering_limit', 'population_size',
+                'max_generations', 'max_evaluations', 'seed')
+
+
+def genes_dict(genes):
+    return {name: float(value) for name, value in zip(PARETO_GENE_NAMES, genes)}
+
+
+class ParetoRun:
+    objective = 'pareto'
+
+    def __init__(self, node, settings, out=print):
+        """settings: the node's validated settings, with settings['pareto'] a ParetoSettings."""
+        self.node = node
+        self.out = out
+        self.directory = RunDirectory(settings['output_dir'])
+        self.directory.prepare(settings['resume'])
+        pareto, state, self.elapsed_before = settings['pareto'], None, 0.0
+        if settings['resume']:
+            checkpoint = self.directory.read_checkpoint()
+            stored = checkpoint['settings']
+            changed = [k for k in RUN_SETTINGS if stored.get(k) != getattr(pareto, k)]
+            if changed:
+                node.get_logger().warning(
+                    f'resume: keeping the run\'s own {", ".join(changed)} from its checkpoint')
+            pareto = type(pareto)(**stored)
+            state, self.elapsed_before = checkpoint['nsga2'], checkpoint['elapsed_s']
+        self.pareto = pareto
+        self.tuning = ParetoTuning(pareto, state=state)
+        conventional = self.tuning.presets['conventional_smc']
+        self.reference = (conventional['mean_ise'], conventional['mean_chattering'])
+        self.history = [] if state is None else checkpoint['history']
+
+    def open(self):
+        """Nothing to start: the plant set is evaluated on the twin."""
+
+    def close(self):
+        pass
+
+    def run(self):
+        started = time.monotonic()
+        p, limit = self.pareto, self.tuning.chattering_limit
+        self.out(f'cyl_arm optimizer: objective pareto, scenario {p.scenario}, {p.plants} '
+                 f'tuning plants (seed {p.plant_seed}), chattering_limit {limit:.4g}, '
+                 f'population {p.population_size}, seed {p.seed}, run directory '
+                 f'{self.directory.path}')
+        while not self.tuning.done:
+            generation = self.tuning.step()
+            elapsed = self.elapsed_before + time.monotonic() - started
+            row = self._row(generation, elapsed)
+            self.history.append(row)
+            self.report(row)
+            self.directory.write_checkpoint({
+                'objective': self.objective,
+                'settings': {k: getattr(p, k) for k in RUN_SETTINGS},
+                'nsga2': self.tuning.state_dict(), 'elapsed_s': elapsed,
+                'history': self.history})
+            self.directory.write_rows('history.csv', HISTORY_FIELDS,
+                                      [history_line(r) for r in self.history])
+        self.out(f'nsga-ii stopped because {self.tuning.moga.message}.')
+        return self.write_results(self.elapsed_before + time.monotonic() - started)
+
+    def _row(self, generation, elapsed):
+        genes, objectives, _ = self.tuning.chosen()
+        _, front_f, front_cv = self.tuning.moga.front()
+        feasible_front = front_f[front_cv <= 0.0]
+        return {
+            'generation': generation['generation'], 'evaluations': generation['evaluations'],
+            'feasible': generation['feasible'], 'front_size': generation['front_size'],
+            'chosen_mean_ise': None if genes is None else float(objectives[0]),
+            'chosen_mean_chattering': None if genes is None else float(objectives[1]),
+            'hypervolume': hypervolume_2d(feasible_front, self.reference)
+            if feasible_front.size else 0.0,
+            'elapsed_s': elapsed,
+            'genes': None if genes is None else [float(v) for v in genes]}
+
+    def report(self, row):
+        """A line per generation in the manner of MATLAB's gamultiobj, and the topics."""
+        if row['generation'] % HEADER_EVERY == 0:
+            self.out('\n                                Front      Chosen      Chosen mean'
+                     '    Hyper-\n'
+                     'Generation   Func-count  Feasible  size    mean ISE    chattering   '
+                     '   volume')
+        ise = row['chosen_mean_ise'] if row['chosen_mean_ise'] is not None else math.inf
+        chattering = (row['chosen_mean_chattering'] if row['chosen_mean_chattering']
+                      is not None else math.inf)
+        self.out(f'{row["generation"]:5d}       {row["evaluations"]:8d}   {row["feasible"]:5d}'
+                 f'   {row["front_size"]:4d}   {ise:10.5g}   {chattering:11.5g}'
+                 f'   {row["hypervolume"]:10.5g}')
+        _, front_f, front_cv = self.tuning.moga.front()
+        front_ise = front_f[front_cv <= 0.0, 0]
+        self.node.publish_progress({
+            'generation': row['generation'], 'evaluations': row['evaluations'],
+            'best': ise, 'mean': float(np.mean(front_ise)) if front_ise.size else math.inf,
+            'worst': float(np.max(front_ise)) if front_ise.size else math.inf,
+            'elapsed_s': row['elapsed_s'], 'best_x': row['genes'] or [math.nan] * 10,
+            'gene_names': PARETO_GENE_NAMES, 'best_chattering': chattering,
+            'hypervolume': row['hypervolume']})
+
+    def write_results(self, wall):
+        result = self.tuning.result()
+        self.directory.write_rows('front.csv', front_fields(result), front_rows(result))
+        p = self.pareto
+        title = (f'{p.scenario}: front over {p.plants} plants (seed {p.plant_seed}), '
+                 f'NSGA-II seed {p.seed}')
+        front_figure(result.front_f, result.chosen, result.presets, result.chattering_limit,
+                     title, self.directory.file('front.png'))
+        summary = result_summary(result, p, wall)
+        self.directory.write_json('result.json', summary)
+        if result.chosen_config is not None:
+            self.directory.write_best_gains(result.chosen_config, gains_header(summary))
+        return summary
+
+
+def history_line(row):
+    genes = row['genes'] or [None] * len(PARETO_GENE_NAMES)
+    return [row[k] for k in HISTORY_FIELDS[:7]] + [f"{row['elapsed_s']:.3f}", *genes]
+
+
+def front_fields(result):
+    plants = result.front_diverged.shape[1]
+    return (*PARETO_GENE_NAMES, *OBJECTIVES, 'diverged_plants',
+            *(f'diverged_plant_{j}' for j in range(plants)), 'chosen')
+
+
+def front_rows(result):
+    rows = []
+    for k, (x, f, d) in enumerate(zip(result.front_x, result.front_f, result.front_diverged)):
+        rows.append([*(float(v) for v in x), float(f[0]), float(f[1]), int(d.sum()),
+                     *(int(v) for v in d), int(k == result.chosen)])
+    return rows
+
+
+def result_summary(result, pareto, wall):
+    """result.json of a pareto run: the front, the choice, the presets, the run."""
+    chosen = None
+    if result.chosen is not None:
+        chosen = {'genes': genes_dict(result.front_x[result.chosen]),
+                  'mean_ise': float(result.front_f[result.chosen, 0]),
+                  'mean_chattering': float(result.front_f[result.chosen, 1]),
+                  'limit_met': result.limit_met}
+    front = [{'genes': genes_dict(x), 'mean_ise': float(f[0]), 'mean_chattering': float(f[1]),
+              'diverged_plants': int(d.sum())}
+             for x, f, d in zip(result.front_x, result.front_f, result.front_diverged)]
+    return {
+        'objective': 'pareto',
+        'best_fitness': None if chosen is None else chosen['mean_ise'],
+        'best_genes': None if chosen is None else chosen['genes'],
+        'chosen': chosen, 'chattering_limit': result.chattering_limit,
+        'chattering_limit_source': 'parameter' if pareto.chattering_limit is not None
+        else 'fuzzy_smc preset, same tuning plants',
+        'front': front, 'presets': result.presets,
+        'generations': result.generations, 'evaluations': result.evaluations,
+        'episodes': result.evaluations * pareto.plants,
+        'stop_reason': result.stop_reason, 'message': result.message,
+        'success': result.success, 'wall_time_s': wall, 'scenario': pareto.scenario,
+        'plants': pareto.plants, 'plant_seed': pareto.plant_seed, 'seed': pareto.seed,
+        'population_size': pareto.population_size, 'max_generations': pareto.max_generations,
+        'max_evaluations': pareto.max_evaluations,
+        'evaluation': 'twin', 'backend': 'twin', 'law': 'smc',
+        'boundary_layer': None if chosen is None else chosen['genes']['boundary_layer'],
+    }
+
+
+def gains_header(summary):
+    c = summary['chosen']
+    return (f'Tuned for deployment (objective pareto): scenario {summary["scenario"]} '
+            f'(one-period actuation delay, actuator limits), {summary["plants"]} plants of '
+            f'seed {summary["plant_seed"]}, NSGA-II seed {summary["seed"]}\n'
+            f'mean ISE {c["mean_ise"]:.6g}, mean chattering {c["mean_chattering"]:.6g} '
+            f'(chattering_limit {summary["chattering_limit"]:.6g}'
+            f'{"" if c["limit_met"] else ", NOT met: the front point of least chattering"})\n'
+            f'ros2 run cyl_arm_sim sim --ros-args -p scenario:={summary["scenario"]}\n'
+            f'ros2 run cyl_arm_smc smc --ros-args --params-file best_gains.yaml')
+
+
+def pareto_summary(result, directory):
+    """What a pareto run ends with: the chosen point next to the presets, and where to look."""
+    lines = ['', f'Tuned for deployment ({result["scenario"]}: one-period actuation delay, '
+             f'actuator limits), {result["plants"]} plants of seed {result["plant_seed"]}:',
+             f'  {"":22} {"mean ISE":>12} {"mean chattering":>16}']
+    chosen = result['chosen']
+    if chosen is not None:
+        lines.append(f'  {"chosen (this run)":22} {chosen["mean_ise"]:12.5g} '
+                     f'{chosen["mean_chattering"]:16.5g}')
+    for name, values in result['presets'].items():
+        lines.append(f'  {name:22} {values["mean_ise"]:12.5g} '
+                     f'{values["mean_chattering"]:16.5g}')
+    lines += [f'  {result["message"]} {result["generations"]} generations, '
+              f'{result["evaluations"]} gain sets ({result["episodes"]} episodes), '
+              f'{result["wall_time_s"]:.1f} s',
+              f'Run directory: {directory}',
+              '  result.json, front.csv, front.png, history.csv, best_gains.yaml, '
+              'checkpoint.json']
+    if chosen is None:
+        lines.append('  No gain set stayed bounded on every tuning plant: no best_gains.yaml.')
+        return '\n'.join(lines)
+    lines += [f'  ros2 run cyl_arm_sim sim --ros-args -p scenario:={result["scenario"]}',
+              f'  ros2 run cyl_arm_smc smc --ros-args --params-file '
+              f'{os.path.join(directory, "best_gains.yaml")}']
+    return '\n'.join(lines)
