@@ -2,8 +2,10 @@
 
 It runs the compiled model (cyl_arm_sim.integrator.advance) and controller
 (cyl_arm_smc.laws.control) that the `sim` and `smc` nodes run, in one loop with no transport,
-so its metrics equal those of the same episode over ROS (SPEC 6.4). Each individual is an
-independent episode; the population is spread over the cores with numba's prange.
+so its metrics equal those of the same episode over ROS (SPEC 6.4). The scenario's actuation
+delay and actuator saturation (SPEC 4.1) are applied here exactly as the `sim` node applies them
+in lockstep. Each individual (or each (individual, plant) pair of a plant set) is an independent
+episode; they are spread over the cores with numba's prange.
 """
 
 from dataclasses import dataclass
@@ -24,39 +26,79 @@ from cyl_arm_smc.reference import paper_reference
 
 
 @jit
+def _actuate(command, pending, delay, limit, applied):
+    """The τ the actuator applies over this period: the command of this step (delay 0) or of
+    the previous one (delay 1, `pending` holds it), clipped to ±limit (inf: none; NaN is
+    left for the divergence check)."""
+    for i in range(3):
+        value = command[i]
+        if delay > 0:
+            value, pending[i] = pending[i], command[i]
+        if value > limit[i]:
+            value = limit[i]
+        elif value < -limit[i]:
+            value = -limit[i]
+        applied[i] = value
+
+
+@jit
 def _episode(genes, settings, reference, nominal, plant, disturbances, x0, period_ns,
-             substeps, steps, traces):
-    """One episode; returns (ISE, status, last step). Fills traces (K, 5, 3) if it has rows:
-    per step [τ, s, e, q_d, q]."""
+             substeps, steps, delay, limit, traces):
+    """One episode; returns (ISE, chattering, status, last step). τ below is the applied τ
+    (delayed, saturated), as SPEC 4.1's metrics use it. Fills traces (K, 5, 3) if it has
+    rows: per step [τ, s, e, q_d, q]."""
     x = x0.copy()
     state = np.zeros(N_STATE)
     out = np.zeros((5, 3))
     work = np.zeros((6, 6))
+    pending = np.zeros(3)
+    applied = np.zeros(3)
+    previous = np.zeros(3)
     dt = period_ns / 1e9
     squared_error = 0.0
+    variation = 0.0
     record = traces.shape[0] > 0
     for k in range(steps):
         t = (k * period_ns) / 1e9
         control(t, x, genes, settings, reference, nominal, state, out)
+        _actuate(out[0], pending, delay, limit, applied)
         for i in range(3):
             squared_error += out[2, i] * out[2, i]
+            if k > 0:
+                variation += abs(applied[i] - previous[i])
+            previous[i] = applied[i]
         if record:
-            traces[k, 0:4] = out[0:4]
+            traces[k, 0] = applied
+            traces[k, 1:4] = out[1:4]
             traces[k, 4] = x[0:3]
-        status = advance(x, out[0], t, dt, substeps, plant, disturbances, work)
+        status = advance(x, applied, t, dt, substeps, plant, disturbances, work)
         if status != RUNNING:
-            return dt * squared_error, status, k
-    return dt * squared_error, RUNNING, steps
+            return dt * squared_error, variation / (steps * dt), status, k
+    return dt * squared_error, variation / (steps * dt), RUNNING, steps
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', parallel=True)
 def _population(genes, settings, reference, nominal, plant, disturbances, x0, period_ns,
-                substeps, steps, ise, status, last_step):
+                substeps, steps, delay, limit, ise, status, last_step):
     no_traces = np.zeros((0, 5, 3))
     for n in numba.prange(genes.shape[0]):
-        ise[n], status[n], last_step[n] = _episode(
+        ise[n], _, status[n], last_step[n] = _episode(
             genes[n], settings, reference, nominal, plant, disturbances, x0, period_ns,
-            substeps, steps, no_traces)
+            substeps, steps, delay, limit, no_traces)
+
+
+@numba.njit(cache=True, nogil=True, error_model='numpy', parallel=True)
+def _plant_set(genes, settings, reference, nominal, plants, disturbances, x0, period_ns,
+               substeps, steps, delay, limit, ise, chattering, status):
+    """Every (individual, plant) pair as one independent episode, spread over the cores;
+    settings has one row per individual (its own boundary layer)."""
+    no_traces = np.zeros((0, 5, 3))
+    n_plants = plants.shape[0]
+    for pair in numba.prange(genes.shape[0] * n_plants):
+        n, j = pair // n_plants, pair % n_plants
+        ise[n, j], chattering[n, j], status[n, j], _ = _episode(
+            genes[n], settings[n], reference, nominal, plants[j], disturbances, x0,
+            period_ns, substeps, steps, delay, limit, no_traces)
 
 
 @dataclass
@@ -69,19 +111,33 @@ class Episode:
     diverged_at: float
     steps: int
     t: np.ndarray
-    traces: np.ndarray  # (steps, 5, 3): τ, s, e, q_d, q
+    traces: np.ndarray  # (steps, 5, 3): applied τ, s, e, q_d, q
 
     @property
     def fitness(self):
         return DIVERGED_FITNESS if self.diverged else self.metrics['ise']
 
 
+@dataclass
+class PlantSetResult:
+    """Per (individual, plant) results of Twin.plant_set_objectives, each (n, P); ise and
+    chattering of a diverged pair are those up to its divergence (not a penalty)."""
+
+    ise: np.ndarray
+    chattering: np.ndarray
+    diverged: np.ndarray  # bool
+    status: np.ndarray    # integrator status codes (STATUS_REASONS)
+
+
 class Twin:
-    """Episodes of one scenario and controller law, for any gain sets."""
+    """Episodes of one scenario and controller law, for any gain sets, on the scenario's
+    plant or on each plant of `plants` (a list of PlantParams, e.g. cyl_arm_sim.plant_sets).
+    The scenario's actuation delay and actuator limits (SPEC 4.1) apply to every episode."""
 
     def __init__(self, scenario, law='smc', boundary_layer=0.0, phi_s=0.05, phi_r=500.0,
-                 reference=None):
+                 reference=None, plants=None):
         self.scenario = scenario
+        self.law = law
         template = ControllerConfig(genes=(1.0,) * 9, law=law, boundary_layer=boundary_layer,
                                     phi_s=phi_s, phi_r=phi_r,
                                     torque_limit=scenario.torque_limit)
@@ -89,28 +145,67 @@ class Twin:
         self.reference = paper_reference() if reference is None else reference
         self.nominal = scenario.nominal_params().as_array()
         self.plant = scenario.plant_params().as_array()
+        self.plants = [scenario.plant_params()] if plants is None else list(plants)
+        if not self.plants:
+            raise ValueError('plants: a plant set needs at least one plant')
+        self.plant_arrays = np.array([p.as_array() for p in self.plants])
         self.disturbances = scenario.disturbance_array()
         self.x0 = np.array(scenario.initial_state, dtype=float)
+        self.delay = int(scenario.actuation_delay)
+        self.limit = np.array(scenario.actuator_limit, dtype=float)
 
-    def _args(self):
-        return (self.settings, self.reference, self.nominal, self.plant, self.disturbances,
-                self.x0, self.scenario.period_ns, self.scenario.substeps, self.scenario.steps)
+    def _args(self, plant=None):
+        return (self.settings, self.reference, self.nominal,
+                self.plant if plant is None else plant, self.disturbances, self.x0,
+                self.scenario.period_ns, self.scenario.substeps, self.scenario.steps,
+                self.delay, self.limit)
 
     def fitness(self, population):
-        """ISE of each gain set in `population` (n, 9); DIVERGED_FITNESS where it diverged.
-        Gain sets must be valid (b > 0, λ >= 0, finite): the GA's bounds ensure it."""
+        """ISE of each gain set in `population` (n, 9) on the scenario's plant;
+        DIVERGED_FITNESS where it diverged. Gain sets must be valid (b > 0, λ >= 0, finite):
+        the GA's bounds ensure it."""
         genes = np.ascontiguousarray(population, dtype=float).reshape(-1, 9)
         n = genes.shape[0]
         ise, status, last_step = np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.int64)
         _population(genes, *self._args(), ise, status, last_step)
         return np.where(status == RUNNING, ise, DIVERGED_FITNESS)
 
-    def episode(self, genes):
-        """One episode with traces and the full metrics of SPEC 3."""
+    def plant_set_objectives(self, population, boundary_layers=None):
+        """ISE, chattering and divergence of every gain set of `population` (n, 9) on every
+        plant of the set, as a PlantSetResult of (n, P) arrays. `boundary_layers` (n,)
+        gives each individual its own φ (law `smc`); None: the twin's boundary layer."""
+        genes = np.ascontiguousarray(population, dtype=float).reshape(-1, 9)
+        n = genes.shape[0]
+        settings = np.repeat(self.settings[None, :], n, axis=0)
+        if boundary_layers is not None:
+            phi = np.asarray(boundary_layers, dtype=float).reshape(-1)
+            if phi.shape != (n,) or not np.all(np.isfinite(phi) & (phi >= 0.0)):
+                raise ValueError(f'boundary_layers needs {n} finite values >= 0, one per '
+                                 f'individual, got shape {phi.shape}')
+            if self.law != 'smc':
+                raise ValueError(f'boundary_layers apply to the smc law, not {self.law!r}')
+            settings[:, 1] = phi
+        shape = (n, len(self.plants))
+        ise, chattering = np.zeros(shape), np.zeros(shape)
+        status = np.zeros(shape, np.int64)
+        s = self.scenario
+        _plant_set(genes, settings, self.reference, self.nominal, self.plant_arrays,
+                   self.disturbances, self.x0, s.period_ns, s.substeps, s.steps, self.delay,
+                   self.limit, ise, chattering, status)
+        return PlantSetResult(ise=ise, chattering=chattering, diverged=status != RUNNING,
+                              status=status)
+
+    def episode(self, genes, plant=None):
+        """One episode with traces and the full metrics of SPEC 3, on the scenario's plant
+        or on `plant` (PlantParams, or an index into the twin's plants)."""
         ControllerConfig(genes=tuple(genes))  # refuse invalid gains with the reason
+        if isinstance(plant, (int, np.integer)):
+            plant = self.plants[plant]
         scenario = self.scenario
         traces = np.zeros((scenario.steps, 5, 3))
-        _, status, last = _episode(np.asarray(genes, dtype=float), *self._args(), traces)
+        _, _, status, last = _episode(
+            np.asarray(genes, dtype=float),
+            *self._args(None if plant is None else plant.as_array()), traces)
         diverged = status != RUNNING
         samples = last if diverged else scenario.steps
         t = np.arange(samples) * scenario.period_ns / 1e9

@@ -9,9 +9,11 @@ from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import step_time
+from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import new_state
+from cyl_arm_smc.presets import load_preset
 
 
 TABLE2 = [2.1815, 0.0008, 2.2091, 0.0012, 1.6590, 0.0002, 52.0574, 47.3860, 49.9532]
@@ -156,3 +158,97 @@ def test_conventional_smc_peak_error_under_the_pulse(twins):
     assert np.abs(episode.traces[onset - 100:onset, 2, 2]).max() < 0.05  # tracking before
     nominal = twins('paper').episode(CONVENTIONAL)
     assert nominal.metrics['e_max'] < 0.05  # the pulse, not the law, makes the peak
+
+
+# -- deployment conditions (SPEC 4.1) and plant sets ----------------------------------------
+def _deployed_loop(twin, genes, plant):
+    """The delayed, saturated loop written out: the command of t_k is applied over
+    [t_(k+1), t_(k+2)), 0 over [0, Δ), each τ_i clipped to ±limit_i."""
+    scenario = twin.scenario
+    x = np.array(scenario.initial_state)
+    state, out, work = new_state(), np.zeros((5, 3)), np.zeros((6, 6))
+    pending = np.zeros(3)
+    applied, errors = [], []
+    for k in range(scenario.steps):
+        t = step_time(k, scenario.period_ns)
+        control(t, x, np.asarray(genes, float), twin.settings, twin.reference, twin.nominal,
+                state, out)
+        errors.append(out[2].copy())
+        tau = np.clip(pending, -np.array(scenario.actuator_limit), scenario.actuator_limit)
+        pending = out[0].copy()
+        applied.append(tau)
+        assert advance(x, tau, t, scenario.dt, scenario.substeps, plant.as_array(),
+                       twin.disturbances, work) == RUNNING
+    return np.array(applied), np.array(errors)
+
+
+def test_deploy_episode_is_the_delayed_saturated_loop():
+    scenario = get_scenario('1khz_deploy_disturbed')
+    plants = plant_set(2, 4)
+    twin = Twin(scenario, plants=plants)
+    for index in (0, 3):
+        applied, errors = _deployed_loop(twin, CONVENTIONAL, plants[index])
+        episode = twin.episode(CONVENTIONAL, plant=index)
+        np.testing.assert_array_equal(episode.traces[:, 0], applied)
+        np.testing.assert_array_equal(episode.traces[:, 2], errors)
+    assert np.all(applied[0] == 0.0)
+    assert np.abs(applied[:, 0]).max() == 3000.0  # the pulse drives joint 1 into its limit
+
+
+def test_plant_set_objectives_are_each_pairs_episode():
+    scenario = get_scenario('1khz_deploy')
+    twin = Twin(scenario, plants=plant_set(2, 5))
+    genes = population(3, seed=4)
+    phi = np.array([0.0, 0.01, 0.1, 0.0, 0.5])
+    result = twin.plant_set_objectives(genes, boundary_layers=phi)
+    assert result.ise.shape == result.chattering.shape == result.diverged.shape == (5, 5)
+    assert result.diverged.dtype == bool
+    for n, individual in enumerate(genes):
+        own = Twin(scenario, boundary_layer=phi[n], plants=twin.plants)
+        for j in range(5):
+            episode = own.episode(individual, plant=j)
+            assert result.diverged[n, j] == episode.diverged
+            if not episode.diverged:
+                assert result.ise[n, j] == episode.metrics['ise']
+                assert result.chattering[n, j] == pytest.approx(
+                    episode.metrics['chattering'], rel=1e-12)
+    assert not result.diverged[:2].any()  # the conventional SMC and Table 2, every plant
+
+
+def test_table2_saturates_instead_of_diverging_under_the_actuator_limits():
+    twin = Twin(get_scenario('1khz_deploy'), plants=plant_set(2, 3))
+    result = twin.plant_set_objectives([TABLE2])
+    assert not result.diverged.any()
+    assert np.all(result.ise > 10.0)
+
+
+def test_plant_set_objectives_refuse_bad_boundary_layers():
+    twin = Twin(get_scenario('1khz_deploy'))
+    with pytest.raises(ValueError, match='boundary_layers needs 2 finite values >= 0'):
+        twin.plant_set_objectives([CONVENTIONAL] * 2, boundary_layers=[0.1, -1.0])
+    with pytest.raises(ValueError, match='boundary_layers apply to the smc law'):
+        Twin(get_scenario('1khz_deploy'), law='fuzzy_smc').plant_set_objectives(
+            [CONVENTIONAL], boundary_layers=[0.1])
+
+
+# Issue 17's measured presets, nominal plant under deployment conditions.
+@pytest.mark.parametrize('preset, ise, chattering', [
+    ('conventional_smc', 0.518, 2.0e6),
+    ('fuzzy_smc', 0.557, 1.9e6),
+])
+def test_presets_under_deployment_conditions(preset, ise, chattering):
+    config = load_preset(preset)
+    twin = Twin(get_scenario('1khz_deploy'), law=config.law, phi_s=config.phi_s,
+                phi_r=config.phi_r)
+    episode = twin.episode(config.genes)
+    assert not episode.diverged
+    assert episode.metrics['ise'] == pytest.approx(ise, abs=5e-4)
+    assert episode.metrics['chattering'] == pytest.approx(chattering, rel=0.03)
+    assert np.all(np.array(episode.metrics['tau_peak_per_joint']) < [3000.0, 6000.0, 6000.0])
+
+
+def test_table2_under_deployment_conditions_is_saturated():
+    episode = Twin(get_scenario('1khz_deploy')).episode(TABLE2)
+    assert not episode.diverged
+    assert episode.metrics['ise'] == pytest.approx(19.2, abs=0.05)
+    assert episode.metrics['tau_peak_per_joint'] == [3000.0, 6000.0, 6000.0]

@@ -32,3 +32,20 @@ paper_disturbed:
   duration: 0.25
   disturbances:
     - {joint: 3, shape: pulse, magnitude: 4500.0, start: 0.15, duration: 0.05}
+# Deployment conditions (SPEC 4.1): what a gain set meets on a real ROS 2 controlled arm. The
+# command computed from the state at t_k is applied over [t_(k+1), t_(k+2)) (one period of
+# actuation delay, τ = 0 over [0, Δ)), and the applied τ is clipped to ±actuator_limit.
+1khz_deploy:
+  control_period: 1.0e-3
+  substeps: 4
+  duration: 2.0
+  actuation_delay: 1       # control periods
+  actuator_limit: [3000.0, 6000.0, 6000.0]   # N·m, N, N
+1khz_deploy_disturbed:
+  control_period: 1.0e-3
+  substeps: 4
+  duration: 2.0
+  actuation_delay: 1
+  actuator_limit: [3000.0, 6000.0, 6000.0]
+  disturbances:
+    - {joint: 3, shape: pulse, magnitude: 4500.0, start: 0.5, duration: 0.1}

@@ -2,8 +2,10 @@
 
 A scenario fixes the sampling (control period Δ, RK4 substeps), the episode length T, the
 disturbances, and optionally a plant that differs from the controller's nominal model (scaled
-masses, friction) and torque limits. The control period is kept in integer nanoseconds: the
-sample times t_k = k·Δ are then exactly what a JointState stamp carries.
+masses, friction), torque limits of the controller, and the deployment conditions of SPEC 4.1:
+an actuation delay in control periods and the actuator's limits on the applied τ. The control
+period is kept in integer nanoseconds: the sample times t_k = k·Δ are then exactly what a
+JointState stamp carries.
 """
 
 from dataclasses import dataclass
@@ -48,6 +50,8 @@ class Scenario:
     torque_limit: tuple = (math.inf, math.inf, math.inf)
     t_from: float = None
     initial_state: tuple = INITIAL_STATE
+    actuation_delay: int = 0  # control periods between a state and its command's application
+    actuator_limit: tuple = (math.inf, math.inf, math.inf)  # |applied τ_i| <= limit_i
 
     def __post_init__(self):
         if not (math.isfinite(self.control_period) and self.control_period > 0.0):
@@ -60,6 +64,11 @@ class Scenario:
             raise ValueError(f'{self.name}: duration must be > 0')
         if len(self.initial_state) != 6:
             raise ValueError(f'{self.name}: initial_state needs 6 values [q, q̇]')
+        if self.actuation_delay not in (0, 1):
+            raise ValueError(f'{self.name}: actuation_delay must be 0 or 1 control periods')
+        limit = tuple(self.actuator_limit)
+        if len(limit) != 3 or not all(v > 0.0 for v in limit):  # also refuses NaN
+            raise ValueError(f'{self.name}: actuator_limit needs 3 values > 0 (inf: none)')
         self.disturbance_array()  # validates the rows
         self.plant_params()
 
@@ -110,7 +119,7 @@ def load_scenarios(path=None):
     scenarios = {}
     for name, entry in table.items():
         entry = dict(entry)
-        for key in ('friction', 'torque_limit', 'initial_state'):
+        for key in ('friction', 'torque_limit', 'initial_state', 'actuator_limit'):
             if key in entry:
                 entry[key] = tuple(float(v) for v in entry[key])
         entry['disturbances'] = tuple(entry.get('disturbances', ()))

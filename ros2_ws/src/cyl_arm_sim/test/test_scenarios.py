@@ -39,6 +39,27 @@ def test_shipped_scenarios_are_spec_4(name):
         assert scenario.error_window_start == 0.5  # after the transient
 
 
+@pytest.mark.parametrize('name, disturbed', [('1khz_deploy', False),
+                                             ('1khz_deploy_disturbed', True)])
+def test_deployment_scenarios_are_spec_4_1(name, disturbed):
+    scenario = get_scenario(name)
+    assert (scenario.dt, scenario.substeps, scenario.duration) == (1e-3, 4, 2.0)
+    assert scenario.actuation_delay == 1
+    assert scenario.actuator_limit == (3000.0, 6000.0, 6000.0)
+    assert scenario.torque_limit == (math.inf,) * 3  # the actuator limits, not the controller
+    assert scenario.plant_params() == PlantParams()
+    assert scenario.initial_state == INITIAL_STATE
+    expected = get_scenario('paper_disturbed' if disturbed else 'paper').disturbance_array()
+    np.testing.assert_array_equal(scenario.disturbance_array(), expected)
+
+
+def test_other_scenarios_have_no_delay_and_no_actuator_limit():
+    for name in SPEC_4:
+        scenario = get_scenario(name)
+        assert scenario.actuation_delay == 0
+        assert scenario.actuator_limit == (math.inf,) * 3
+
+
 def test_load_scenarios_has_the_four_of_spec_4():
     assert set(SPEC_4) <= set(load_scenarios())
 
@@ -66,6 +87,9 @@ def test_uncertain_plant_against_the_nominal_model():
     (dict(plant_scale={'m4': 2.0}), 'x: plant_scale keys are m1, m2, m3, I1'),
     (dict(plant_scale={'m2': -1.0}), 'm2 must be finite and > 0'),
     (dict(friction=(-1.0, 0.0, 0.0)), 'friction must be 3 finite values >= 0'),
+    (dict(actuation_delay=2), 'x: actuation_delay must be 0 or 1'),
+    (dict(actuator_limit=(1.0, math.nan, 1.0)), 'x: actuator_limit needs 3 values > 0'),
+    (dict(actuator_limit=(1.0, 1.0)), 'x: actuator_limit needs 3 values > 0'),
     (dict(disturbances=({'joint': 5, 'shape': 'step', 'magnitude': 1.0, 'start': 0.0},)),
      'disturbance joint must be 1, 2 or 3'),
 ])
