@@ -230,3 +230,25 @@ def tune_for_deployment(settings=None, callback=None):
         if callback is not None:
             callback(tuning)
     return tuning.result()
+
+
+ACCEPTANCE_SEED = 2      # SPEC 4.1: acceptance plants, never seen in tuning
+ACCEPTANCE_PLANTS = 30
+
+
+def plant_set_metrics(config, scenario, seed=ACCEPTANCE_SEED, count=ACCEPTANCE_PLANTS):
+    """Mean ISE, chattering and e_max of `config` over plants 0 … count−1 of `seed` in
+    `scenario` (e_max from the scenario's error window: the onset when disturbed), and how
+    many of them diverged."""
+    scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    plants = plant_set(seed, count, base=scenario.plant_params())
+    twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
+                phi_s=config.phi_s, phi_r=config.phi_r, plants=plants)
+    episodes = [twin.episode(config.genes, plant=j) for j in range(count)]
+    bounded = [e for e in episodes if not e.diverged]
+
+    def mean(metric):
+        return float(np.mean([e.metrics[metric] for e in bounded])) if bounded else math.inf
+    return {'mean_ise': mean('ise'), 'mean_chattering': mean('chattering'),
+            'mean_e_max': mean('e_max'), 'diverged': len(episodes) - len(bounded),
+            'plants': count, 'plant_seed': seed, 'scenario': scenario.name}
