@@ -1,6 +1,6 @@
 """`make bench`: how fast and how good, each figure against a baseline measured in this run.
 
-    python bench/run.py              # the full benchmark (~20 min on 2 cores)
+    python bench/run.py              # the full benchmark (~25 min on 2 cores)
     python bench/run.py --quick      # fewer repeats and smaller budgets (~3 min)
     python bench/run.py --only twin,ga
 
@@ -21,7 +21,7 @@ import time
 
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FIGURES = ('twin', 'throughput', 'ros', 'ga', 'e2e')
+FIGURES = ('twin', 'throughput', 'ros', 'ga', 'e2e', 'pareto')
 
 # Our own ROS domain (150..160, or CYL_ARM_BENCH_DOMAIN_ID), discovery on this host only: set
 # before any rclpy context exists; every child process inherits it.
@@ -32,6 +32,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import e2e_figures  # noqa: E402
 import ga_figures  # noqa: E402
 import numba  # noqa: E402
+import pareto_figures  # noqa: E402
 import ros_figures  # noqa: E402
 import twin_figures  # noqa: E402
 
@@ -39,9 +40,11 @@ import twin_figures  # noqa: E402
 SETTINGS = {
     'full': {'episode_pairs': 41, 'throughput_repeats': 5, 'ros_episodes': 7,
              'ga_seeds': (0, 1, 2, 3, 4), 'ga_budget': 2680, 'e2e_repeats': 1,
-             'sizes': twin_figures.POPULATION_SIZES},
+             'sizes': twin_figures.POPULATION_SIZES, 'pareto_seeds': (0, 1, 2),
+             'pareto_generations': 100},
     'quick': {'episode_pairs': 11, 'throughput_repeats': 2, 'ros_episodes': 2,
-              'ga_seeds': (0, 1), 'ga_budget': 600, 'e2e_repeats': 1, 'sizes': (1, 20, 200)},
+              'ga_seeds': (0, 1), 'ga_budget': 600, 'e2e_repeats': 1, 'sizes': (1, 20, 200),
+              'pareto_seeds': (0,), 'pareto_generations': 20},
 }
 
 
@@ -103,7 +106,8 @@ def table(results):
         ratio = f'{r["median"]:.3g} [{r["q25"]:.3g}..{r["q75"]:.3g}]'
         target = ''
         if row.get('target') is not None:
-            sign = '>=' if row['name'].startswith('twin throughput') else '<='
+            higher = row['name'].startswith('twin throughput') or row.get('better') == 'higher'
+            sign = '>=' if higher else '<='
             target = f'{sign}{row["target"]:g} ' + ('ok' if row.get('meets_target') else 'MISS')
         lines.append(f'{row["name"]:<66} {value:>26} {_fmt(b["median"]):>10} {ratio:>22} '
                      f'{target:>7} {row["repeats"]:>3}')
@@ -179,6 +183,10 @@ def main(argv=None):
             s['e2e_repeats'], episode_s, ping_pong_us, quick=args.quick, progress=progress)
         if s['e2e_repeats'] == 1:
             notes.append('end-to-end figures are single runs (each costs minutes)')
+    if 'pareto' in only:
+        progress('6. deployment front against pymoo NSGA2')
+        results['figures']['6_pareto_front'] = pareto_figures.measure(
+            s['pareto_seeds'], s['pareto_generations'])
     results['machine']['load_average_at_end'] = os.getloadavg()
     results['wall_time_s'] = time.perf_counter() - started
     results['notes'] = notes
