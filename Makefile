@@ -1,7 +1,10 @@
 # One command each for a fresh machine: `make run` (the GA optimizer) and `make test`.
+# `make run` tunes gains a real loop can run (objective pareto: one-period delay, actuator
+# limits, 8 perturbed plants; SPEC 5.1); `make run OBJECTIVE=ise` runs the paper's settings.
 SHELL := /bin/bash
 PYTHON ?= python3
 ROS := source env.sh &&
+OBJECTIVE ?= pareto
 
 .PHONY: setup run test lint bench clean
 
@@ -9,7 +12,7 @@ setup:
 	@PYTHON=$(PYTHON) scripts/setup.sh
 
 run: setup
-	@$(ROS) ros2 run cyl_arm_ga optimizer $(ARGS)
+	@$(ROS) ros2 run cyl_arm_ga optimizer --ros-args -p objective:=$(OBJECTIVE) $(ARGS)
 
 lint: setup
 	@$(ROS) ruff check .

@@ -141,11 +141,11 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
             shutil.rmtree(out, ignore_errors=True)
             return run
 
-        # `make run`: the optimizer with its defaults (--quick caps the generations).
+        # `make run OBJECTIVE=ise`: the optimizer with its defaults (--quick caps the generations).
         default_args = ('max_generations:=30',) if quick else ()
         default = [optimizer(f'default_{i}', *default_args) for i in range(repeats)]
         compute = [r['result']['evaluations'] * twin_episode_s for r in default]
-        rows.append(_row('optimizer, defaults (make run)' + (' [--quick: 30 generations]'
+        rows.append(_row('optimizer, defaults (make run OBJECTIVE=ise)' + (' [--quick: 30 generations]'
                                                             if quick else ''),
                          default, 'twin compute of its evaluations', compute, bare_mib,
                          evaluations=[r['result']['evaluations'] for r in default],
