@@ -1,13 +1,16 @@
 """Episodes over ROS: set a worker's gains, reset its sim, record the lockstep loop.
 
 The worker's `sim` and `smc` run the loop by themselves; this side only sets the gains with
-one atomic parameter call, calls `sim/reset`, and records the `joint_states` stream (raw CDR
+one atomic parameter call (and, when they differ from what the sim last got, the plant and the
+scenario's actuator settings with another, so that the sim runs exactly what the twin runs),
+calls `sim/reset`, and records the `joint_states` stream (raw CDR
 bytes, as they arrived, so that they can also go into a bag untouched). The metrics are then
 computed from the recorded stream: e_k = q_d(t_k) − q_k from the stamps and positions, τ_k
 from the effort of state k+1 (the τ applied over period k).
 """
 
 from dataclasses import dataclass
+import math
 import re
 import struct
 import time
@@ -63,7 +66,12 @@ def _stamp_ns(raw):
 
 
 def _parameter(name, value):
-    if isinstance(value, bool):
+    if isinstance(value, (list, tuple)):
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                           double_array_value=[float(x) for x in value])
+    elif isinstance(value, int) and not isinstance(value, bool):
+        v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    elif isinstance(value, bool):
         v = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
     elif isinstance(value, str):
         v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
@@ -77,7 +85,23 @@ def controller_parameters(config, publish_diagnostics=False):
     values = dict(zip(GENE_NAMES, config.genes))
     values.update({'law': config.law, 'boundary_layer': config.boundary_layer,
                    'fuzzy.phi_s': config.phi_s, 'fuzzy.phi_r': config.phi_r,
+                   'torque_limit': _zero_for_none(config.torque_limit),
                    'publish_diagnostics': publish_diagnostics})
+    return [_parameter(name, value) for name, value in values.items()]
+
+
+def _zero_for_none(limits):
+    """Limits as the nodes' parameters spell them: 0 for none (inf)."""
+    return [v if math.isfinite(v) else 0.0 for v in limits]
+
+
+def sim_parameters(scenario, plant):
+    """The sim parameters of a plant (PlantParams) and of the scenario's actuator (delay,
+    limits), for one atomic call: the sim then integrates exactly the twin's plant."""
+    values = {'model': plant.model, 'm1': plant.m1, 'm2': plant.m2, 'm3': plant.m3,
+              'I1': plant.I1, 'g': plant.g, 'friction': list(plant.friction),
+              'plant_seed': -1, 'actuation_delay': int(scenario.actuation_delay),
+              'actuator_limit': _zero_for_none(scenario.actuator_limit)}
     return [_parameter(name, value) for name, value in values.items()]
 
 
@@ -98,6 +122,9 @@ class RosEpisodeRunner:
         ns = self.namespace
         self.parameter_client = node.create_client(
             SetParametersAtomically, f'{ns}/smc/set_parameters_atomically')
+        self.sim_parameter_client = node.create_client(
+            SetParametersAtomically, f'{ns}/sim/set_parameters_atomically')
+        self._sim_plant = None  # the plant the sim last accepted (None: not sent yet)
         self.reset_client = node.create_client(Trigger, f'{ns}/sim/reset')
         # The states are taken straight from the subscription (see _drain), on a node of
         # their own that no executor spins: no executor round per message in this process.
@@ -122,23 +149,48 @@ class RosEpisodeRunner:
     def close(self):
         self.node.destroy_subscription(self.status_subscription)
         self.node.destroy_client(self.parameter_client)
+        self.node.destroy_client(self.sim_parameter_client)
         self.node.destroy_client(self.reset_client)
         self._take_node.destroy_node()
 
     def services_ready(self):
-        return self.parameter_client.service_is_ready() and self.reset_client.service_is_ready()
+        return all(client.service_is_ready() for client in (
+            self.parameter_client, self.sim_parameter_client, self.reset_client))
 
     # -- one episode as a chain of callbacks ------------------------------------------------
-    def start(self, config, publish_diagnostics=False):
-        """Begin an episode of `config` (None: with the gains the smc already has)."""
+    def start(self, config, publish_diagnostics=False, plant=None):
+        """Begin an episode of `config` (None: with the gains the smc already has) on `plant`
+        (PlantParams; None: the scenario's plant)."""
         self._idle()
         self._started = time.perf_counter()
-        if config is None:
+        self._config, self._publish_diagnostics = config, publish_diagnostics
+        plant = self.scenario.plant_params() if plant is None else plant
+        if plant == self._sim_plant:
+            self._send_gains()
+            return
+        self.phase = 'plant'
+        self._plant = plant
+        request = SetParametersAtomically.Request(parameters=sim_parameters(self.scenario,
+                                                                            plant))
+        self.sim_parameter_client.call_async(request).add_done_callback(self._plant_done)
+
+    def _plant_done(self, future):
+        if self.phase != 'plant':
+            return
+        result = future.result().result
+        if not result.successful:
+            self._fail(ValueError(f'{self.namespace}/sim refused the plant: {result.reason}'))
+            return
+        self._sim_plant = self._plant
+        self._send_gains()
+
+    def _send_gains(self):
+        if self._config is None:
             self._request_reset()
             return
         self.phase = 'parameters'
         request = SetParametersAtomically.Request(
-            parameters=controller_parameters(config, publish_diagnostics))
+            parameters=controller_parameters(self._config, self._publish_diagnostics))
         self.parameter_client.call_async(request).add_done_callback(self._parameters_done)
 
     def _parameters_done(self, future):
@@ -222,7 +274,7 @@ class RosEpisodeRunner:
             self._check_finished()
         elif self.phase == 'reset':
             self._drain()
-        if self.phase in ('parameters', 'reset', 'running'):
+        if self.phase in ('plant', 'parameters', 'reset', 'running'):
             if time.monotonic() - self._last_progress > self.stall_timeout:
                 self._fail(WorkerFailure(
                     f'{self.namespace}: no progress for {self.stall_timeout:g} s in phase '
@@ -236,9 +288,9 @@ class RosEpisodeRunner:
         status = self._statuses.get(self._episode, {})
         return self._analyse(self._samples, status, time.perf_counter() - self._started)
 
-    def run(self, config, executor, publish_diagnostics=False):
+    def run(self, config, executor, publish_diagnostics=False, plant=None):
         """One episode, spinning `executor` until it is done (single worker use)."""
-        self.start(config, publish_diagnostics)
+        self.start(config, publish_diagnostics, plant)
         while not self.poll():
             executor.spin_once(timeout_sec=0.05)
         return self.result()

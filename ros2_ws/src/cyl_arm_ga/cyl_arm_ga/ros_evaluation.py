@@ -91,8 +91,10 @@ class WorkerPool:
         elif not self.runners:
             raise NoWorkers('every attached worker failed')
 
-    def evaluate(self, configs, publish_diagnostics=False, on_episode=None, on_spin=None):
+    def evaluate(self, configs, publish_diagnostics=False, on_episode=None, on_spin=None,
+                 plants=None):
         """Run one episode per ControllerConfig; returns the RosEpisodes in input order.
+        `plants` (one PlantParams or None per config) runs each on its own plant.
 
         on_episode(index, config, episode, namespace) is called as each one finishes;
         on_spin() after every executor round (e.g. to drain a recording tap)."""
@@ -105,7 +107,8 @@ class WorkerPool:
                 if namespace not in busy and queue:
                     index = queue.pop(0)
                     busy[namespace] = index
-                    runner.start(configs[index], publish_diagnostics)
+                    runner.start(configs[index], publish_diagnostics,
+                                 None if plants is None else plants[index])
             self.executor.spin_once(timeout_sec=0.01)
             if on_spin is not None:
                 on_spin()

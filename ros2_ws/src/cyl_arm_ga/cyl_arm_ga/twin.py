@@ -15,6 +15,7 @@ import numpy as np
 
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.metrics import episode_metrics
+from cyl_arm_sim.actuator import actuate
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
@@ -23,22 +24,6 @@ from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import N_STATE
 from cyl_arm_smc.reference import paper_reference
-
-
-@jit
-def _actuate(command, pending, delay, limit, applied):
-    """The τ the actuator applies over this period: the command of this step (delay 0) or of
-    the previous one (delay 1, `pending` holds it), clipped to ±limit (inf: none; NaN is
-    left for the divergence check)."""
-    for i in range(3):
-        value = command[i]
-        if delay > 0:
-            value, pending[i] = pending[i], command[i]
-        if value > limit[i]:
-            value = limit[i]
-        elif value < -limit[i]:
-            value = -limit[i]
-        applied[i] = value
 
 
 @jit
@@ -61,7 +46,7 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
     for k in range(steps):
         t = (k * period_ns) / 1e9
         control(t, x, genes, settings, reference, nominal, state, out)
-        _actuate(out[0], pending, delay, limit, applied)
+        actuate(out[0], pending, delay, limit, applied)
         for i in range(3):
             squared_error += out[2, i] * out[2, i]
             if k > 0:

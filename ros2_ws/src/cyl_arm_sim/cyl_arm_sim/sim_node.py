@@ -1,10 +1,11 @@
 """The `sim` node: the arm's plant over ROS 2.
 
 Publishes `joint_states` (sensor_msgs/JointState: theta1, q2, q3; effort = the τ applied over
-the last period; stamp = simulated time) and `sim/status` (diagnostic_msgs/DiagnosticStatus),
-subscribes `effort_controller/commands` (std_msgs/Float64MultiArray, as ros2_control's
-JointGroupEffortController), serves `sim/reset` (std_srvs/Trigger), and publishes `/clock` when
-`publish_clock` is true. All names are relative: `-r __ns:=/w1` makes a worker.
+the last period, after the actuator's delay and limits; stamp = simulated time) and
+`sim/status` (diagnostic_msgs/DiagnosticStatus), subscribes `effort_controller/commands`
+(std_msgs/Float64MultiArray, as ros2_control's JointGroupEffortController), serves `sim/reset`
+(std_srvs/Trigger), and publishes `/clock` when `publish_clock` is true. All names are
+relative: `-r __ns:=/w1` makes a worker.
 
 Modes: `lockstep` — each command advances exactly one control period, then the next state is
 published (`joint_states` is transient-local with depth 1, so a controller that starts late
@@ -33,6 +34,7 @@ from std_srvs.srv import Trigger
 from cyl_arm_sim.integrator import disturbance_row
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.model import PlantParams
+from cyl_arm_sim.plant_sets import set_plant
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import DONE
@@ -103,9 +105,11 @@ class SimNode(Node):
         self._start_mode()
         length = (f'episode {self.get_parameter("duration").value:g} s' if self.sim.config.steps
                   else 'until stopped')
+        config = self.sim.config
         self.get_logger().info(
-            f'{self.mode} simulation, Δ = {self.sim.config.dt:g} s, '
-            f'{self.sim.config.substeps} RK4 substep(s), {length}')
+            f'{self.mode} simulation, Δ = {config.dt:g} s, {config.substeps} RK4 substep(s), '
+            f'{length}, actuation delay {config.actuation_delay} period(s), actuator limits '
+            f'{list(config.actuator_limit)}')
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self):
@@ -133,6 +137,20 @@ class SimNode(Node):
         declare('duration', scenario.duration, ParameterDescriptor(
             description='Episode length T (s); lockstep stops there (0: never)',
             floating_point_range=_range(0.0, 1e6)))
+        declare('actuation_delay', scenario.actuation_delay, ParameterDescriptor(
+            description='lockstep: control periods between a state and the application of '
+            'its command (SPEC 4.1; realtime: none added, the loop latency is the delay)',
+            integer_range=[IntegerRange(from_value=0, to_value=1, step=1)]))
+        declare('actuator_limit', [v if math.isfinite(v) else 0.0
+                                   for v in scenario.actuator_limit], ParameterDescriptor(
+            description='|applied τ_i| limit per joint [N·m, N, N]; 0 = none'))
+        declare('plant_seed', -1, ParameterDescriptor(
+            description='Plant set seed S (SPEC 4.1); -1 = the plant of the parameters above. '
+            'Plant plant_index of the set scales m2, m3, I1 above and replaces friction',
+            integer_range=[IntegerRange(from_value=-1, to_value=2**31 - 1, step=1)]))
+        declare('plant_index', 0, ParameterDescriptor(
+            description='Plant j of the set plant_seed (0: the plant above, unchanged)',
+            integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1, step=1)]))
         declare('mode', 'realtime', ParameterDescriptor(
             description="'lockstep' (one command, one period) or 'realtime' (wall clock)"))
         declare('autostart', True, ParameterDescriptor(
@@ -168,6 +186,11 @@ class SimNode(Node):
             raise ValueError(f'friction needs 3 values, got {len(friction)}')
         plant = PlantParams(v['m1'], v['m2'], v['m3'], v['I1'], v['g'], tuple(friction),
                             v['model'])
+        if v['plant_seed'] >= 0:
+            plant = set_plant(v['plant_seed'], v['plant_index'], plant)
+        limit = list(v['actuator_limit'])
+        if len(limit) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in limit):
+            raise ValueError(f'actuator_limit needs 3 finite values >= 0 (0: none), got {limit}')
         for name in ('control_period', 'duration', 'disturbance.magnitude',
                      'disturbance.start', 'disturbance.duration', 'disturbance.frequency'):
             if not math.isfinite(v[name]):
@@ -183,8 +206,12 @@ class SimNode(Node):
                 v['disturbance.start'], v['disturbance.duration'],
                 v['disturbance.frequency'])[None, :]
         initial_state = list(v['initial_state'])
+        # Realtime adds no delay of its own: the loop's latency is the delay there.
+        delay = v['actuation_delay'] if v['mode'] == 'lockstep' else 0
         return SimConfig(plant=plant, period_ns=period_ns, substeps=v['substeps'], steps=steps,
-                         initial_state=tuple(initial_state), disturbances=disturbances)
+                         initial_state=tuple(initial_state), disturbances=disturbances,
+                         actuation_delay=delay,
+                         actuator_limit=tuple(x if x > 0.0 else math.inf for x in limit))
 
     def _config_from_parameters(self):
         return self._config_from_values(self._candidate([]))

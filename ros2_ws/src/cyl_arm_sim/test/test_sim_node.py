@@ -34,6 +34,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from cyl_arm_sim.integrator import disturbance_row
+from cyl_arm_sim.plant_sets import set_plant
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
@@ -55,7 +56,8 @@ SIM_PARAMETERS = [
     'model', 'm1', 'm2', 'm3', 'I1', 'g', 'friction', 'control_period', 'substeps', 'duration',
     'mode', 'autostart', 'initial_state', 'disturbance.shape', 'disturbance.joint',
     'disturbance.magnitude', 'disturbance.start', 'disturbance.duration',
-    'disturbance.frequency', 'scenario']
+    'disturbance.frequency', 'scenario', 'actuation_delay', 'actuator_limit', 'plant_seed',
+    'plant_index']
 
 
 def sim_executable():
@@ -314,6 +316,37 @@ def test_lockstep_episode_runs_k_steps_equal_to_the_core_bit_for_bit(episode, wa
     run_episode_like_the_core(episode, wait_until, get_scenario('1khz'), SHARED_DURATION)
 
 
+def test_lockstep_delays_saturates_and_runs_the_chosen_plant_of_a_set(
+        processes, probe, tmp_path, wait_until):
+    """scenario 1khz_deploy with plant 3 of the set of seed 2 and tight actuator limits:
+    the stream is the core's with that plant, the command of state k applied over period
+    k + 1 (0 over the first), clipped; the effort published is that applied τ."""
+    limit = (10.0, 400.0, 20.0)
+    process, _ = lockstep(processes, probe, tmp_path, wait_until, 'scenario:=1khz_deploy',
+                          'duration:=0.05', 'plant_seed:=2', 'plant_index:=3',
+                          f'actuator_limit:={list(limit)}')
+    assert wait_until(lambda: probe.states, REPLY_TIMEOUT), 'the initial state never came'
+    K = 50
+    drive(probe, K)
+    assert wait_until(lambda: len(probe.states) >= K + 1, REPLY_TIMEOUT), \
+        f'{len(probe.states)} of {K + 1} states'
+    commands = [command(k) for k in range(K)]
+    scenario = get_scenario('1khz_deploy')
+    sim = Simulator(SimConfig(
+        plant=set_plant(2, 3), period_ns=scenario.period_ns, substeps=scenario.substeps,
+        steps=K, initial_state=scenario.initial_state, actuation_delay=1,
+        actuator_limit=limit))
+    expected = [[*sim.x, *sim.tau]]
+    for tau in commands:
+        sim.step(tau)
+        expected.append([*sim.x, *sim.tau])
+    _, values = rows(probe.states)
+    assert_bitwise_equal(values, expected)
+    applied = np.clip([[0.0, 0.0, 0.0]] + commands[:-1], -np.array(limit), limit)
+    assert_bitwise_equal(values[1:, 6:], applied)
+    assert np.abs(values[1:, 6:]).max(axis=0).tolist() == list(limit)  # the limits bite
+
+
 def test_a_late_subscriber_gets_the_initial_state_and_a_disturbed_episode_is_the_cores(
         processes, probe, tmp_path, wait_until):
     scenario = get_scenario('1khz_disturbed')
@@ -563,3 +596,18 @@ def test_invalid_start_parameters_exit_non_zero_with_a_clear_message(processes, 
         assert 'Traceback' not in output, output
         assert 'sim: invalid' in output, output
         assert name in output[output.index('sim: invalid'):], output  # the reason names it
+
+
+def test_the_core_simulator_delays_then_clips_and_a_failed_period_keeps_the_pending_command():
+    sim = Simulator(SimConfig(period_ns=1_000_000, substeps=4, steps=3, actuation_delay=1,
+                              actuator_limit=(1.0, 500.0, 2.0)))
+    sim.step([5.0, 300.0, -7.0])
+    assert sim.tau.tolist() == [0.0, 0.0, 0.0]  # over [0, Δ): nothing yet
+    sim.step([0.5, 1000.0, 1.0])
+    assert sim.tau.tolist() == [1.0, 300.0, -2.0]  # the first command, clipped
+    sim.step([0.0, 0.0, 0.0])
+    assert sim.tau.tolist() == [0.5, 500.0, 1.0]
+    with pytest.raises(ValueError, match='actuation_delay must be 0 or 1'):
+        SimConfig(actuation_delay=2)
+    with pytest.raises(ValueError, match='actuator_limit needs 3 values > 0'):
+        SimConfig(actuator_limit=(1.0, 0.0, 1.0))
