@@ -356,6 +356,9 @@ def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_
         'No such file or directory': ['--params-file', str(tmp_path / 'missing.yaml')],
         '--namespace must be absolute': ['--backend', 'ros', '--namespace', 'w1'],
         'not allowed with argument': ['--preset', 'table2', '--gains', '1,1,1,1,1,1,1,1,1'],
+        '--plants: N must be >= 1': ['--plants', '2:0'],
+        "--plants: not SEED:N (two integers, like 2:30): '30'": ['--plants', '30'],
+        '--plants: SEED must be >= 0': ['--plants=-1:3'],
     }
     started = {reason: processes.start([executable('cyl_arm_ga', 'evaluate'), *arguments],
                                        stdin=subprocess.DEVNULL)

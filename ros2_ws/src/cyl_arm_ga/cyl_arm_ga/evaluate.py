@@ -3,8 +3,11 @@
     evaluate --scenario paper --preset table2
     evaluate --scenario 1khz --gains 20,1,20,1,20,1,50,50,50 --backend ros
     evaluate --params-file runs/<run>/best_gains.yaml --repeat 5
+    evaluate --scenario 1khz_deploy --preset fuzzy_smc --plants 2:30
 
 `--repeat N` runs the episode N times and reports the median compute time as wall_time_s.
+`--plants SEED:N` runs it on plants 0 … N−1 of the plant set SEED (SPEC 4.1) instead and
+reports each plant's metrics and their means over the plants that did not diverge.
 Bad arguments exit with code 2 and a message naming the problem.
 """
 
@@ -17,7 +20,9 @@ import time
 
 import yaml
 
+from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.twin import Twin
+from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import ControllerConfig
@@ -44,10 +49,29 @@ def build_parser():
     parser.add_argument('--boundary-layer', type=float, help='override the boundary layer φ')
     parser.add_argument('--backend', choices=('twin', 'ros'), default='twin')
     parser.add_argument('--repeat', type=int, default=1, help='episodes to time (median)')
+    parser.add_argument('--plants', metavar='SEED:N', type=plants_argument,
+                        help='run on plants 0..N-1 of the plant set SEED (SPEC 4.1)')
     parser.add_argument('--namespace', default=None,
                         help='ros backend: attach to the worker in this namespace instead of '
                         'starting one')
     return parser
+
+
+def plants_argument(text):
+    """`SEED:N` -> (seed, count); argparse reports the ValueError's reason in one line."""
+    seed, colon, count = text.partition(':')
+    try:
+        seed, count = int(seed), int(count)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f'not SEED:N (two integers, like 2:30): {text!r}') from None
+    if not colon:
+        raise argparse.ArgumentTypeError(f'not SEED:N (two integers, like 2:30): {text!r}')
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f'SEED must be >= 0, got {seed}')
+    if count < 1:
+        raise argparse.ArgumentTypeError(f'N must be >= 1 (plants in the set), got {count}')
+    return seed, count
 
 
 def controller_from_args(args, parser):
@@ -105,7 +129,30 @@ def run_twin(scenario, config, repeat):
     return episode, statistics.median(times)
 
 
-def run_ros(scenario, config, repeat, namespace):
+def plant_report(episodes, plants):
+    """Each plant's parameters and metrics, and the means over the plants that did not
+    diverge (SPEC 3 metrics)."""
+    per_plant = []
+    for index, (episode, plant) in enumerate(zip(episodes, plants)):
+        per_plant.append({
+            'plant': index, 'm2': plant.m2, 'm3': plant.m3, 'I1': plant.I1,
+            'friction': list(plant.friction), **episode.metrics, 'fitness': episode.fitness,
+            'diverged': episode.diverged, 'reason': episode.reason,
+            'diverged_at': episode.diverged_at})
+    bounded = [e.metrics for e in episodes if not e.diverged]
+    mean = {name: (statistics.fmean(m[name] for m in bounded) if bounded else None)
+            for name in METRICS + ('normalized_ise',)}
+    return {'per_plant': per_plant, 'mean': mean,
+            'diverged_plants': sum(e.diverged for e in episodes)}
+
+
+def run_twin_plants(scenario, config, plants):
+    twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
+                phi_s=config.phi_s, phi_r=config.phi_r, plants=plants)
+    return [twin.episode(config.genes, plant=j) for j in range(len(plants))]
+
+
+def run_ros(scenario, config, repeat, namespace, plants=None):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -119,6 +166,8 @@ def run_ros(scenario, config, repeat, namespace):
         pool = WorkerPool(node, executor, scenario, [namespace or '/cyl_arm_evaluate'],
                           spawn=namespace is None)
         pool.wait_ready()
+        if plants is not None:
+            return pool.evaluate([config] * len(plants), plants=plants), None
         episodes = [pool.evaluate([config])[0] for _ in range(repeat)]
         return episodes[-1], statistics.median(e.wall_time_s for e in episodes)
     finally:
@@ -140,22 +189,29 @@ def main(argv=None):
     if args.namespace is not None and not args.namespace.startswith('/'):
         parser.error(f'--namespace must be absolute (like /w1), got {args.namespace!r}')
     config = controller_from_args(args, parser)
+    plants = plant_set(*args.plants, base=scenario.plant_params()) if args.plants else None
     if args.backend == 'twin':
-        episode, wall = run_twin(scenario, config, args.repeat)
+        episode, wall = (run_twin(scenario, config, args.repeat) if plants is None
+                         else (run_twin_plants(scenario, config, plants), None))
     else:
         from cyl_arm_ga.ros_evaluation import NoWorkers
         try:
-            episode, wall = run_ros(scenario, config, args.repeat, args.namespace)
+            episode, wall = run_ros(scenario, config, args.repeat, args.namespace, plants)
         except NoWorkers as error:
             print(f'evaluate: {error}', file=sys.stderr)
             return 1
     report = {
         'scenario': scenario.name, 'law': config.law,
         'boundary_layer': config.boundary_layer,
-        'gains': dict(zip(GENE_NAMES, config.genes)), 'backend': args.backend,
-        **episode.metrics, 'fitness': episode.fitness, 'diverged': episode.diverged,
-        'reason': episode.reason, 'diverged_at': episode.diverged_at,
-        'steps': episode.steps, 'wall_time_s': wall}
+        'gains': dict(zip(GENE_NAMES, config.genes)), 'backend': args.backend}
+    if plants is None:
+        report.update({
+            **episode.metrics, 'fitness': episode.fitness, 'diverged': episode.diverged,
+            'reason': episode.reason, 'diverged_at': episode.diverged_at,
+            'steps': episode.steps, 'wall_time_s': wall})
+    else:
+        report.update({'plant_seed': args.plants[0], 'plants': args.plants[1],
+                       **plant_report(episode, plants)})
     print(json.dumps(_clean(report), indent=2))
     return 0
 
