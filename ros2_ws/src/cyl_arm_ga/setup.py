@@ -26,6 +26,7 @@ setup(
             'optimizer = cyl_arm_ga.optimizer_node:main',
             'evaluate = cyl_arm_ga.evaluate:main',
             'compare = cyl_arm_ga.compare:main',
+            'realtime_check = cyl_arm_ga.realtime_check:main',
         ],
     },
 )

@@ -21,21 +21,25 @@ def executable(package, name):
 
 
 class Worker:
-    """One sim + smc pair under `namespace`, in lockstep mode, for `scenario`."""
+    """One sim + smc pair under `namespace`, in lockstep mode (or `mode`), for `scenario`;
+    the smc loads `params_file` if one is given."""
 
-    def __init__(self, namespace, scenario, log_dir=None):
+    def __init__(self, namespace, scenario, log_dir=None, mode='lockstep', params_file=None):
         self.namespace = namespace
         self.scenario = scenario
         self.log_dir = log_dir
+        self.mode = mode
+        self.params_file = params_file
         self.processes = {}
 
     def start(self):
         remap = ['-r', f'__ns:={self.namespace}']
+        params = ['--params-file', self.params_file] if self.params_file else []
         commands = {
             'sim': [executable('cyl_arm_sim', 'sim'), '--ros-args', *remap,
-                    '-p', f'scenario:={self.scenario}', '-p', 'mode:=lockstep',
+                    '-p', f'scenario:={self.scenario}', '-p', f'mode:={self.mode}',
                     '-p', 'autostart:=false'],
-            'smc': [executable('cyl_arm_smc', 'smc'), '--ros-args', *remap,
+            'smc': [executable('cyl_arm_smc', 'smc'), '--ros-args', *remap, *params,
                     '-p', 'publish_diagnostics:=false'],
         }
         for name, command in commands.items():

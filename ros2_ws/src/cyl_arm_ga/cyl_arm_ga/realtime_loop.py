@@ -1,0 +1,121 @@
+"""The realtime loop of `realtime_check`, over ROS: a `sim` (realtime) + `smc --params-file`
+worker, reset once connected, its topics recorded into a bag; the states are read back from
+the bag, so the check reports what the bag holds."""
+
+import os
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from cyl_arm_ga.bag import BagReader
+from cyl_arm_ga.bag import BagWriter
+from cyl_arm_ga.recording import WorkerTap
+from cyl_arm_ga.workers import Worker
+
+
+START_TIMEOUT = 60.0  # s: the first start compiles the numba kernels if not cached
+SETTLE = 1.0          # s after the graph is wired, for the sim and smc to see each other
+TAIL = 1.0            # s of wall time past the duration (the sim keeps the wall clock)
+STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class _Loop:
+    def __init__(self, namespace, scenario, params_file, context):
+        self.ns = namespace.rstrip('/')
+        self.node = rclpy.create_node('realtime_check', context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.reset_client = self.node.create_client(Trigger, f'{self.ns}/sim/reset')
+        self.statuses = []
+        self.node.create_subscription(DiagnosticStatus, f'{self.ns}/sim/status',
+                                      self.statuses.append, STATUS_QOS)
+        self.worker = Worker(namespace, scenario.name, mode='realtime',
+                             params_file=params_file).start()
+
+    def spin_until(self, condition, timeout):
+        deadline = time.monotonic() + timeout
+        while not condition() and time.monotonic() < deadline:
+            if not self.worker.alive():
+                raise RuntimeError(f'the sim or smc of {self.ns} exited')
+            self.executor.spin_once(timeout_sec=0.05)
+        return condition()
+
+    def connected(self):
+        node, ns = self.node, self.ns
+        return (self.reset_client.service_is_ready()
+                and node.count_publishers(f'{ns}/effort_controller/commands') >= 1
+                and node.count_subscribers(f'{ns}/effort_controller/commands') >= 1
+                and node.count_publishers(f'{ns}/joint_states') >= 1
+                and node.count_subscribers(f'{ns}/joint_states') >= 1)
+
+    def reset(self):
+        future = self.reset_client.call_async(Trigger.Request())
+        if not self.spin_until(future.done, START_TIMEOUT):
+            raise RuntimeError(f'{self.ns}/sim/reset did not answer')
+        return int(future.result().message.rpartition('episode ')[2].rstrip(')'))
+
+    def divergence(self, episode):
+        for msg in self.statuses:
+            values = {kv.key: kv.value for kv in msg.values}
+            if values.get('episode') == str(episode) and values.get('status') == 'diverged':
+                return values.get('reason', 'diverged')
+        return ''
+
+    def close(self):
+        self.worker.stop()
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def states_from_bag(path, namespace):
+    """(stamps ns, positions) of the joint_states of the last episode in the bag (from its
+    last stamp 0: the reset's initial state)."""
+    topic = f'{namespace.rstrip("/")}/joint_states'
+    stamps, positions = [], []
+    for message in BagReader(path).messages([topic]):
+        state = deserialize_message(message.data, JointState)
+        stamp = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
+        if stamp == 0:
+            stamps, positions = [], []
+        stamps.append(stamp)
+        positions.append(list(state.position))
+    return np.array(stamps, dtype=np.int64), np.array(positions).reshape(-1, 3)
+
+
+def run_loop(params_file, scenario, duration, bag_path, namespace):
+    """Run the loop for `duration` s after a reset; returns (stamps, positions, divergence
+    reason, wall time) with the states read back from the bag at `bag_path`."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    loop, tap = None, None
+    bag = BagWriter(bag_path, flush_interval=1.0,
+                    custom_data={'cyl_arm.realtime_check': os.path.abspath(params_file)})
+    try:
+        loop = _Loop(namespace, scenario, params_file, context)
+        if not loop.spin_until(loop.connected, START_TIMEOUT):
+            raise RuntimeError(f'the sim and smc of {namespace} did not connect within '
+                               f'{START_TIMEOUT:g} s')
+        loop.spin_until(lambda: False, SETTLE)
+        tap = WorkerTap(context, bag, [namespace])
+        tap.open(loop.executor.spin_once, loop.node.get_logger(), threaded=True)
+        started = time.monotonic()
+        episode = loop.reset()
+        loop.spin_until(lambda: loop.divergence(episode), duration + TAIL)
+        reason, wall = loop.divergence(episode), time.monotonic() - started
+    finally:
+        if tap is not None:
+            tap.close()
+        bag.close()
+        if loop is not None:
+            loop.close()
+        rclpy.try_shutdown(context=context)
+    stamps, positions = states_from_bag(bag_path, namespace)
+    return stamps, positions, reason, wall

@@ -1,0 +1,60 @@
+"""`realtime_check`: sim in realtime mode with 1khz_deploy and smc --params-file, recorded; the
+conventional preset stays bounded for 10 s and its ISE over the first 2 s is within ±30 % of
+the twin's 1khz_deploy episode."""
+
+import json
+
+import numpy as np
+import pytest
+
+from cyl_arm_ga.bag import BagReader
+from cyl_arm_ga.realtime_check import analyse
+from cyl_arm_ga.realtime_check import main
+from cyl_arm_ga.twin import Twin
+from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_smc.presets import load_preset
+from cyl_arm_smc.reference import paper_reference
+from cyl_arm_smc.reference import reference_samples
+
+
+def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
+    code = main(['--preset', 'conventional_smc', '--output-dir', str(tmp_path)])
+    result = json.loads(capsys.readouterr().out)
+    assert json.loads((tmp_path / 'realtime_check.json').read_text()) == result
+    assert result['bounded'] and result['reason'] == '' and result['sim_time'] >= 10.0
+    twin = Twin(get_scenario('1khz_deploy')).episode(load_preset('conventional_smc').genes)
+    assert result['twin_ise'] == twin.metrics['ise']
+    assert result['ise'] == pytest.approx(result['twin_ise'], rel=0.3)
+    assert result['within_tolerance'] and code == 0
+    assert result['missing_states'] == 0
+    topics = {t.name for t in BagReader(tmp_path / 'bag').topics}
+    assert '/cyl_arm_realtime_check/joint_states' in topics
+    assert '/cyl_arm_realtime_check/effort_controller/commands' in topics
+
+
+def test_analyse_takes_the_ise_window_and_counts_gaps_and_duplicates():
+    scenario = get_scenario('1khz_deploy')
+    stamps = np.arange(3000) * 1_000_000
+    t = stamps / 1e9
+    positions = reference_samples(t, paper_reference()) - 0.01  # e = 0.01 on every joint
+    keep = np.ones(3000, bool)
+    keep[[10, 2500]] = False  # two lost states
+    stamps_kept = np.concatenate([stamps[keep], stamps[[20]]])  # and one resent
+    positions_kept = np.concatenate([positions[keep], positions[[20]]])
+    ise, missing, sim_time = analyse(stamps_kept, positions_kept, scenario)
+    assert missing == 2
+    assert sim_time == 2.999
+    assert ise == pytest.approx(1e-3 * 1999 * 3 * 1e-4, rel=1e-9)  # 2000 samples − 1 lost
+    assert analyse(stamps[:1500], positions[:1500], scenario)[0] is None  # 2 s not reached
+
+
+@pytest.mark.parametrize('arguments, reason', [
+    (['--preset', 'conventional_smc', '--duration', '1'], '--duration must be >= 2 s'),
+    (['--params-file', '/nonexistent.yaml'], 'No such file'),
+    (['--preset', 'fuzzy_smc', '--scenario', 'nowhere'], "unknown scenario 'nowhere'"),
+])
+def test_bad_arguments_exit_2_with_the_reason(arguments, reason, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(arguments)
+    assert exited.value.code == 2
+    assert reason in capsys.readouterr().err
