@@ -145,8 +145,8 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
         default_args = ('max_generations:=30',) if quick else ()
         default = [optimizer(f'default_{i}', *default_args) for i in range(repeats)]
         compute = [r['result']['evaluations'] * twin_episode_s for r in default]
-        rows.append(_row('optimizer, defaults (make run OBJECTIVE=ise)' + (' [--quick: 30 generations]'
-                                                            if quick else ''),
+        rows.append(_row('optimizer, defaults (make run OBJECTIVE=ise)'
+                         + (' [--quick: 30 generations]' if quick else ''),
                          default, 'twin compute of its evaluations', compute, bare_mib,
                          evaluations=[r['result']['evaluations'] for r in default],
                          stop_reason=[r['result']['stop_reason'] for r in default]))

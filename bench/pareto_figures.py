@@ -96,7 +96,7 @@ def measure(seeds, generations):
     if pymoo is None:
         return [{'name': 'front hypervolume vs pymoo NSGA2',
                  'skipped': 'the pymoo package could not be installed'}]
-    ours, theirs, evaluations = [], [], []
+    ours, theirs, evaluations, lowest_ise = [], [], [], []
     reference = None
     for seed in seeds:
         settings = ParetoSettings(max_generations=generations, seed=seed)
@@ -107,12 +107,15 @@ def measure(seeds, generations):
         ours.append(hypervolume_2d(front, reference))
         theirs.append(hypervolume_2d(pymoo_front, reference) if pymoo_front.size else 0.0)
         evaluations.append((n_ours, n_pymoo))
+        lowest_ise.append([float(np.min(f[:, 0])) if f.size else None
+                           for f in (front, pymoo_front)])
     ratios = [a / b if b > 0 else math.inf for a, b in zip(ours, theirs)]
     row = stats.figure(
         f'front hypervolume vs pymoo {pymoo.__version__} NSGA2, 1khz_deploy, 8 plants',
         'ISE·chattering', ours, f'pymoo {pymoo.__version__} NSGA2 hypervolume', theirs,
         ratios=ratios, target=1.0, better='higher', seeds=list(seeds),
-        evaluations=evaluations, population=ParetoSettings().population_size,
+        evaluations=evaluations, lowest_mean_ise_ours_pymoo=lowest_ise,
+        population=ParetoSettings().population_size,
         generations=generations, reference_point=list(reference))
     row['better'] = 'higher'
     return [row]

@@ -68,6 +68,10 @@ def test_a_pareto_run_writes_the_front_the_figure_and_the_choice(small_run):
     # MATLAB gamultiobj-like display and the closing lines.
     assert 'Func-count' in completed.stdout and 'nsga-ii stopped because' in completed.stdout
     assert '-p scenario:=1khz_deploy' in completed.stdout
+    # The chosen gains over ROS (lockstep, nominal plant) equal the twin's.
+    (check,) = result['verification']
+    assert check['max_relative_difference'] <= 1e-9
+    assert 'verified over ROS' in completed.stdout
 
 
 def test_best_gains_yaml_loads_with_its_boundary_layer(small_run):
@@ -96,7 +100,8 @@ def test_the_progress_topics_carry_the_chosen_point(tmp_path, ros_context, proce
     node.create_subscription(Float64MultiArray, '/optimizer/best_genes',
                              lambda m: seen['genes'].append(m), 100)
     # Long enough that discovery completes while it runs (each generation is published).
-    process = processes.start(optimizer(tmp_path / 'run', *SMALL[:-2], 'max_generations:=400'))
+    process = processes.start(optimizer(tmp_path / 'run', *SMALL[:-2], 'max_generations:=400',
+                                        'verify:=none'))
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (seen['chattering'] and seen['genes']):
         executor.spin_once(timeout_sec=0.1)
@@ -113,7 +118,7 @@ def test_the_progress_topics_carry_the_chosen_point(tmp_path, ros_context, proce
 
 def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, processes):
     settings = ('objective:=pareto', 'plants:=2', 'population_size:=10',
-                'max_generations:=60', 'seed:=5')
+                'max_generations:=60', 'seed:=5', 'verify:=none')
     whole = run_optimizer(tmp_path / 'whole', *settings)
     assert whole.returncode == 0, whole.stderr
     killed = processes.start(optimizer(tmp_path / 'killed', *settings))
@@ -129,13 +134,13 @@ def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, process
     assert 5 <= generation < 60, 'the run finished before it could be killed'
     os.killpg(killed.pid, signal.SIGKILL)
     killed.wait(timeout=10)
-    resumed = run_optimizer(tmp_path / 'killed', 'resume:=true')   # settings from the run
+    resumed = run_optimizer(tmp_path / 'killed', 'resume:=true', 'verify:=none')
     assert resumed.returncode == 0, resumed.stderr
     a = json.loads((tmp_path / 'whole' / 'result.json').read_text())
     b = json.loads((tmp_path / 'killed' / 'result.json').read_text())
     for key in ('front', 'chosen', 'chattering_limit', 'generations', 'evaluations',
                 'stop_reason', 'seed', 'plants'):
-        assert b[key] == a[key], key
+        assert b[key] == a[key], key   # the search settings came from the checkpoint
     assert ((tmp_path / 'killed' / 'front.csv').read_text()
             == (tmp_path / 'whole' / 'front.csv').read_text())
     assert (tmp_path / 'killed' / 'history.csv').read_text().count('\n') == 62

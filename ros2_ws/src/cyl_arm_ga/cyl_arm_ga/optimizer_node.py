@@ -268,7 +268,7 @@ def make_run(node, executor, settings, out):
             pass   # RunDirectory.prepare says what is wrong with the directory
     if objective == 'pareto':
         settings.setdefault('pareto', ParetoSettings())
-        return ParetoRun(node, settings, out)
+        return ParetoRun(node, executor, settings, out)
     return OptimizationRun(node, executor, settings, out)
 
 

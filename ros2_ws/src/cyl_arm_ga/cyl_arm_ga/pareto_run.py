@@ -2,7 +2,10 @@
 run directory, the per-generation display and progress topics, checkpoint and resume.
 
 Node-agnostic like optimization.OptimizationRun: it is given the node (for its logger and
-progress publishers) and validated settings. Episodes run on the twin only.
+progress publishers), an executor and validated settings. The search runs on the twin; with
+`verify` (default 'final') the chosen gains are run once more over ROS, on a spawned sim +
+smc worker in lockstep on the nominal plant, and every metric is checked against the twin's
+to 1e-9 relative. The worker starts with the run, so it is ready when the search ends.
 """
 
 import math
@@ -12,11 +15,17 @@ import time
 import numpy as np
 
 from cyl_arm_ga.ga.ranking import hypervolume_2d
+from cyl_arm_ga.metrics import METRICS
+from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.optimization import VerificationError
+from cyl_arm_ga.optimization import VERIFY_TOLERANCE
 from cyl_arm_ga.pareto import OBJECTIVES
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
+from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
+from cyl_arm_ga.twin import Twin
 
 
 HEADER_EVERY = 30
@@ -33,9 +42,13 @@ def genes_dict(genes):
 class ParetoRun:
     objective = 'pareto'
 
-    def __init__(self, node, settings, out=print):
+    def __init__(self, node, executor, settings, out=print):
         """settings: the node's validated settings, with settings['pareto'] a ParetoSettings."""
         self.node = node
+        self.executor = executor
+        self.settings = settings
+        self.pool = None
+        self.verification = None
         self.out = out
         self.directory = RunDirectory(settings['output_dir'])
         self.directory.prepare(settings['resume'])
@@ -56,10 +69,43 @@ class ParetoRun:
         self.history = [] if state is None else checkpoint['history']
 
     def open(self):
-        """Nothing to start: the plant set is evaluated on the twin."""
+        """Start the verification worker (the plant set itself is evaluated on the twin)."""
+        s = self.settings
+        if s['verify'] != 'none':
+            self.pool = WorkerPool(self.node, self.executor, self.tuning.problem.scenario,
+                                   s['worker_namespaces'][:1], s['spawn_workers'],
+                                   log_dir=self.directory.path,
+                                   stall_timeout=s['stall_timeout'])
 
     def close(self):
-        pass
+        pool, self.pool = self.pool, None
+        if pool is not None:
+            pool.close()
+
+    def verify(self, config):
+        """The chosen gains over ROS against the twin, nominal plant: metrics to 1e-9."""
+        self.pool.wait_ready()
+        (ros,) = self.pool.evaluate([config])
+        twin = Twin(self.tuning.problem.scenario, law=config.law,
+                    boundary_layer=config.boundary_layer).episode(config.genes)
+        check = {'ros_ise': ros.metrics.get('ise'), 'twin_ise': twin.metrics['ise'],
+                 'max_relative_difference': 0.0, 'plant': 'nominal'}
+        if ros.diverged != twin.diverged:
+            raise VerificationError(f'over ROS diverged={ros.diverged}, on the twin '
+                                    f'diverged={twin.diverged} for the chosen gains')
+        if not ros.diverged:
+            differences = {m: relative_difference(ros.metrics[m], twin.metrics[m])
+                           for m in METRICS}
+            worst = max(differences, key=differences.get)
+            check['max_relative_difference'] = differences[worst]
+            if differences[worst] > VERIFY_TOLERANCE:
+                raise VerificationError(
+                    f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
+                    f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
+        self.node.get_logger().info(
+            f'verified over ROS: ISE {check["ros_ise"]:.10g}, twin {check["twin_ise"]:.10g}, '
+            f'largest relative difference {check["max_relative_difference"]:.2g}')
+        return check
 
     def run(self):
         started = time.monotonic()
@@ -129,7 +175,10 @@ class ParetoRun:
                  f'NSGA-II seed {p.seed}')
         front_figure(result.front_f, result.chosen, result.presets, result.chattering_limit,
                      title, self.directory.file('front.png'))
+        if self.pool is not None and result.chosen_config is not None:
+            self.verification = self.verify(result.chosen_config)
         summary = result_summary(result, p, wall)
+        summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)
         if result.chosen_config is not None:
             self.directory.write_best_gains(result.chosen_config, gains_header(summary))
@@ -216,6 +265,10 @@ def pareto_summary(result, directory):
               f'Run directory: {directory}',
               '  result.json, front.csv, front.png, history.csv, best_gains.yaml, '
               'checkpoint.json']
+    for check in result.get('verification', []):
+        lines.append(f'  verified over ROS (lockstep, nominal plant): ISE {check["ros_ise"]:.10g}'
+                     f', twin {check["twin_ise"]:.10g}, largest relative difference '
+                     f'{check["max_relative_difference"]:.2g}')
     if chosen is None:
         lines.append('  No gain set stayed bounded on every tuning plant: no best_gains.yaml.')
         return '\n'.join(lines)
