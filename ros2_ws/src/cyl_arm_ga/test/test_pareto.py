@@ -3,6 +3,8 @@ point, determinism, and what must be shown (SPEC 5.1, issue 17): the default tun
 chosen point dominates both presets on the 30 acceptance plants it never saw."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -91,3 +93,12 @@ def test_the_chosen_config_carries_its_boundary_layer_and_the_scenarios_limits()
     config = config_of(genes, get_scenario('1khz_deploy'))
     assert config.law == 'smc' and config.boundary_layer == 0.3
     assert config.genes == tuple(genes[:9])
+
+
+def test_the_tuning_core_is_ros_free():
+    """`tune_for_deployment` can be called without ROS: no rclpy, messages or plotting."""
+    program = ('import sys, cyl_arm_ga.pareto; print(sorted({m.split(".")[0] for m in '
+               'sys.modules} & {"rclpy", "std_msgs", "sensor_msgs", "matplotlib"}))')
+    out = subprocess.run([sys.executable, '-c', program], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == '[]'
