@@ -73,12 +73,6 @@ class OptimizerNode(Node):
                 ('plant_seed', 1, 'pareto: seed of the tuning plant set'),
                 ('law', 'smc', "Control law tuned: 'smc' or 'fuzzy_smc'"),
                 ('boundary_layer', 0.0, 'Boundary layer φ of smc (0: sign)'),
-                ('population_size', 0,
-                 f'Individuals per generation (0: {d.population_size} for ise, '
-                 f'{DEFAULT_POPULATION} for pareto)'),
-                ('max_generations', -1,
-                 f'Stop after this many generations (-1: {d.max_generations} for ise, '
-                 f'{DEFAULT_GENERATIONS} for pareto)'),
                 ('max_evaluations', 0, 'Stop after this many episodes (0: no cap)'),
                 ('crossover_fraction', d.crossover_fraction,
                  'Share of the non-elite children made by crossover (the rest by mutation)'),
@@ -104,11 +98,17 @@ class OptimizerNode(Node):
                                                            read_only=True))
             except ParameterException as error:  # e.g. -p population_size:=abc
                 raise SettingsError(f'parameter {name}: {error}') from None
-        # Unset by default (any number when given): the fuzzy_smc preset's mean chattering.
-        declare('chattering_limit', None, ParameterDescriptor(
-            description='pareto: the chosen point has mean chattering <= this '
-                        "(default: the fuzzy_smc preset's over the tuning plants)",
-            read_only=True, dynamic_typing=True))
+        # Unset by default, so that the default can depend on the objective (validated in
+        # validate_settings, with a reason naming the parameter, like the typed ones).
+        for name, description in (
+                ('population_size', f'Individuals per generation (default: '
+                 f'{d.population_size} for ise, {DEFAULT_POPULATION} for pareto)'),
+                ('max_generations', f'Stop after this many generations (default: '
+                 f'{d.max_generations} for ise, {DEFAULT_GENERATIONS} for pareto)'),
+                ('chattering_limit', 'pareto: the chosen point has mean chattering <= this '
+                 "(default: the fuzzy_smc preset's over the tuning plants)")):
+            declare(name, None, ParameterDescriptor(description=description, read_only=True,
+                                                    dynamic_typing=True))
         self.progress = {
             'generation': self.create_publisher(Int64, '~/generation', 10),
             'evaluations': self.create_publisher(Int64, '~/evaluations', 10),
@@ -162,10 +162,13 @@ def validate_settings(s, namespace='/'):
     defaults = GAOptions()
     if not s['scenario']:
         s['scenario'] = DEFAULT_SCENARIO if pareto else 'paper'
-    if s['population_size'] == 0:
-        s['population_size'] = DEFAULT_POPULATION if pareto else defaults.population_size
-    if s['max_generations'] == -1:
-        s['max_generations'] = DEFAULT_GENERATIONS if pareto else defaults.max_generations
+    for name, default, low in (
+            ('population_size', DEFAULT_POPULATION if pareto else defaults.population_size, 2),
+            ('max_generations', DEFAULT_GENERATIONS if pareto else defaults.max_generations, 0)):
+        if s[name] is None:
+            s[name] = default
+        need(isinstance(s[name], int) and not isinstance(s[name], bool) and s[name] >= low,
+             name, f'an integer >= {low}')
     need(s['plants'] >= 1, 'plants', 'an integer >= 1 (plants in the tuning set)')
     need(s['plant_seed'] >= 0, 'plant_seed', 'an integer >= 0')
     limit = s['chattering_limit']
