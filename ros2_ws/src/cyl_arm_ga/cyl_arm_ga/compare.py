@@ -5,6 +5,7 @@
     compare --quick --scenarios 1khz_quick 1khz_quick_disturbed
     compare --robustness 50 --tradeoff       plus the studies beyond the paper (twin)
     compare --from-bags reports/<date>       redraw a report from its bag, running nothing
+    compare --deployment runs/<pareto run>   plus the deployment section (SPEC 4.1, 5.1)
 
 Every episode runs over ROS on spawned sim + smc workers and is recorded in `<out>/bag`; the
 report (report.md, metrics.csv/json, figures/) is then drawn from that bag. See comparison
@@ -26,6 +27,7 @@ from cyl_arm_sim.scenarios import load_scenarios
 
 
 DEFAULT_SCENARIOS = ('paper', 'paper_disturbed')
+QUICK_PARETO = {'population_size': 8, 'max_generations': 4, 'plants': 2}
 ALL_SCENARIOS = ('paper', 'paper_disturbed', '1khz', '1khz_disturbed')
 
 
@@ -64,7 +66,28 @@ def build_parser():
                         help='weight of Σ τ_peak in the trade-off fitness (default 0)')
     parser.add_argument('--torque-limit', nargs=3, type=float, metavar=('T1', 'T2', 'T3'),
                         help='|τ| limits [N·m, N, N] of the trade-off controller')
+    parser.add_argument('--deployment', nargs='?', const='', metavar='RUN_DIR',
+                        help='add the deployment section: the chosen point of a pareto '
+                        'optimizer run directory (best_gains.yaml, front.csv), or of a pareto '
+                        'tuning run here on the twin when no directory is given, against the '
+                        'presets on the 30 acceptance plants, and its realtime check')
+    parser.add_argument('--realtime-duration', type=float, default=None, metavar='S',
+                        help='simulated seconds of the deployment\'s realtime check (default '
+                        '10, --quick 2; 0: skip it)')
     return parser
+
+
+def _check_deployment(args, parser):
+    if args.deployment:
+        for name in ('best_gains.yaml', 'front.csv', 'result.json'):
+            if not os.path.isfile(os.path.join(args.deployment, name)):
+                parser.error(f'--deployment {args.deployment}: no {name} (not a pareto '
+                             'optimizer run directory)')
+    if args.realtime_duration is None:
+        args.realtime_duration = 2.0 if args.quick else 10.0
+    if args.realtime_duration != 0 and not args.realtime_duration >= 2.0:
+        parser.error(f'--realtime-duration must be 0 (skip) or >= 2 s, got '
+                     f'{args.realtime_duration}')
 
 
 def _scenarios(args, parser):
@@ -153,14 +176,14 @@ def run(args, parser, output_dir, command, argv=()):
             _print(f'scenario {name}: {len(controllers)} episodes over ROS '
                    f'({scenario.steps} steps each)')
             comparison.run_scenario(scenario, controllers)
-        _studies(args, names, ga, comparison)
+        _studies(args, names, ga, comparison, output_dir)
     finally:
         bag.close()
         node.destroy_node()
         rclpy.try_shutdown()
 
 
-def _studies(args, names, ga, comparison):
+def _studies(args, names, ga, comparison, output_dir):
     from dataclasses import replace
 
     from cyl_arm_ga.comparison import controllers_for
@@ -194,6 +217,46 @@ def _studies(args, names, ga, comparison):
                                max_generations=5 if args.quick else args.tradeoff_generations,
                                seed=args.seed, references=references)
         comparison.write_json(STUDY_TOPICS['tradeoff'], study)
+    if args.deployment is not None:
+        comparison.write_json(STUDY_TOPICS['deployment'], _deployment(args, output_dir))
+
+
+def _deployment(args, output_dir):
+    """The deployment study (cyl_arm_ga.deployment) of a pareto run directory's chosen point,
+    or of a tuning run on the twin, with its realtime check."""
+    from dataclasses import asdict
+
+    from cyl_arm_ga.deployment import deployment_study
+    from cyl_arm_ga.deployment import front_from_result
+    from cyl_arm_ga.deployment import front_from_run
+    from cyl_arm_ga.pareto import ParetoSettings
+    from cyl_arm_ga.pareto import tune_for_deployment
+    from cyl_arm_ga.realtime_check import realtime_check
+    from cyl_arm_smc.presets import config_from_parameters
+    from cyl_arm_smc.presets import parameters_from_file
+    from cyl_arm_smc.presets import write_parameter_file
+    if args.deployment:
+        path = os.path.abspath(os.path.join(args.deployment, 'best_gains.yaml'))
+        chosen = config_from_parameters(parameters_from_file(path), source=path)
+        front, source = front_from_run(args.deployment), f'`{path}`'
+    else:
+        settings = ParetoSettings(seed=args.seed, **(QUICK_PARETO if args.quick else {}))
+        _print(f'deployment: pareto tuning on the twin ({settings.population_size} × '
+               f'{settings.max_generations} generations, {settings.plants} plants)')
+        result = tune_for_deployment(settings)
+        chosen, front = result.chosen_config, front_from_result(result, settings)
+        path = os.path.join(output_dir, 'deployment_gains.yaml')
+        write_parameter_file(path, chosen, comment=f'compare --deployment: {result.message}')
+        source = f'a pareto tuning run here, seed {args.seed}, `{path}`'
+    realtime = None
+    if args.realtime_duration > 0:
+        _print(f'deployment: realtime check of {path} ({args.realtime_duration:g} s)')
+        directory = os.path.join(output_dir, 'realtime_check')
+        os.makedirs(directory, exist_ok=True)
+        realtime = asdict(realtime_check(path, duration=args.realtime_duration,
+                                         output_dir=directory))
+    _print('deployment: the chosen point and the presets on the acceptance plants (twin)')
+    return deployment_study(chosen, source, front, realtime)
 
 
 def _print(text):
@@ -209,6 +272,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.robustness < 0:
         parser.error(f'--robustness must be >= 0, got {args.robustness}')
+    _check_deployment(args, parser)
     command = _command(argv)
     output_dir = os.path.abspath(args.output_dir or os.path.join(
         'reports', datetime.now().strftime('%Y-%m-%d_%H-%M-%S')))

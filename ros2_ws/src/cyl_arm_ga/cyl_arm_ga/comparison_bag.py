@@ -40,7 +40,8 @@ from cyl_arm_smc.reference import reference_samples
 RUN_TOPIC = '/compare/run'
 EPISODE_TOPIC = '/compare/episode'
 GA_TOPIC = '/compare/ga_history'
-STUDY_TOPICS = {'robustness': '/compare/robustness', 'tradeoff': '/compare/tradeoff'}
+STUDY_TOPICS = {'robustness': '/compare/robustness', 'tradeoff': '/compare/tradeoff',
+                'deployment': '/compare/deployment'}
 DIAGNOSTIC_TOPICS = {'reference': 'smc/reference', 'error': 'smc/tracking_error',
                      'surface': 'smc/sliding_surface'}
 # Two subscriptions of one process receive an episode's first state this close together.
@@ -70,7 +71,7 @@ def scenario_record(scenario):
 
 def scenario_from_record(record):
     values = dict(record)
-    for key in ('friction', 'torque_limit', 'initial_state'):
+    for key in ('friction', 'torque_limit', 'initial_state', 'actuator_limit'):
         if values.get(key) is not None:
             values[key] = tuple(math.inf if v is None else float(v) for v in values[key])
     values['disturbances'] = tuple(values.get('disturbances') or ())

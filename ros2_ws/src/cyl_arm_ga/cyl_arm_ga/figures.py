@@ -18,7 +18,8 @@ JOINTS = ('θ1', 'q2', 'q3')
 POSITION_UNITS = ('rad', 'm', 'm')
 TORQUE_UNITS = ('N·m', 'N', 'N')
 VELOCITY_UNITS = ('rad/s', 'm/s', 'm/s')
-COLORS = {'GA-SMC': 'C0', 'Table 2': 'C1', 'Conventional SMC': 'C2', 'Fuzzy-SMC': 'C3'}
+COLORS = {'GA-SMC': 'C0', 'Table 2': 'C1', 'Conventional SMC': 'C2', 'Fuzzy-SMC': 'C3',
+          'GA-SMC (deployment)': 'C9'}
 DPI = 100
 
 
@@ -208,6 +209,43 @@ ROBUSTNESS_LABELS = {'ise': 'ISE [rad²·s, m²·s]', 'e_max': 'e_max [rad or m]
                      'chattering': 'chattering [N/s, N·m/s]', 'tau_peak': 'τ peak [N, N·m]'}
 
 
+def _boxes(ax, controllers, metric, scenario):
+    """One box per controller of `metric` over the plants (log scale), divergences noted."""
+    names = list(controllers)
+    data = [[v for v in controllers[n][metric] if v is not None] or [np.nan] for n in names]
+    boxes = ax.boxplot(data, patch_artist=True, widths=0.6)
+    for patch, name in zip(boxes['boxes'], names):
+        patch.set_facecolor(color(name))
+        patch.set_alpha(0.5)
+    ax.set_xticks(range(1, len(names) + 1))
+    ax.set_xticklabels([f'{n}\n({sum(controllers[n]["diverged"])} div.)'
+                        if any(controllers[n]['diverged']) else n for n in names],
+                       fontsize=7, rotation=20)
+    if any(v > 0 for values in data for v in values):
+        ax.set_yscale('log')
+    ax.set_ylabel(ROBUSTNESS_LABELS.get(metric, metric))
+    ax.set_title(f'{metric} — {scenario}', fontsize=9)
+    ax.grid(alpha=0.3, axis='y')
+
+
+def deployment_boxes(study, path):
+    """Box plots of the chosen point and the presets over the acceptance plants, one row per
+    deployment scenario."""
+    scenarios = list(study['scenarios'])
+    metrics = study['metrics']
+    fig = Figure(figsize=(3.6 * len(metrics), 3.6 * len(scenarios)))
+    axes = fig.subplots(len(scenarios), len(metrics), squeeze=False)
+    for row, scenario in enumerate(scenarios):
+        for col, metric in enumerate(metrics):
+            _boxes(axes[row][col], study['scenarios'][scenario]['controllers'], metric,
+                   scenario)
+    fig.suptitle(f'Deployment conditions (one-period delay, actuator limits): {study["n"]} '
+                 f'acceptance plants of seed {study["seed"]}, never seen in tuning', fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
 def robustness(study, path):
     """Box plots of each controller's metrics over the Monte Carlo plants (log scale)."""
     scenarios = list(study['scenarios'])
@@ -216,24 +254,8 @@ def robustness(study, path):
     axes = fig.subplots(len(scenarios), len(metrics), squeeze=False)
     for row, scenario in enumerate(scenarios):
         controllers = study['scenarios'][scenario]['controllers']
-        names = list(controllers)
         for col, metric in enumerate(metrics):
-            ax = axes[row][col]
-            data = [[v for v in controllers[n][metric] if v is not None] or [np.nan]
-                    for n in names]
-            boxes = ax.boxplot(data, patch_artist=True, widths=0.6)
-            for patch, name in zip(boxes['boxes'], names):
-                patch.set_facecolor(color(name))
-                patch.set_alpha(0.5)
-            ax.set_xticks(range(1, len(names) + 1))
-            ax.set_xticklabels([f'{n}\n({sum(controllers[n]["diverged"])} div.)'
-                                if any(controllers[n]['diverged']) else n for n in names],
-                               fontsize=7, rotation=20)
-            if any(v > 0 for values in data for v in values):
-                ax.set_yscale('log')
-            ax.set_ylabel(ROBUSTNESS_LABELS.get(metric, metric))
-            ax.set_title(f'{metric} — {scenario}', fontsize=9)
-            ax.grid(alpha=0.3, axis='y')
+            _boxes(axes[row][col], controllers, metric, scenario)
     fig.suptitle(f'Robustness: {study["n"]} plants, m2, m3, I1 × U(1 ± {study["mass_range"]:g}), '
                  f'Fv ~ U(0, {study["friction_max"]}) (seed {study["seed"]}); no measurement '
                  'noise (not implemented in the sim)', fontsize=9)

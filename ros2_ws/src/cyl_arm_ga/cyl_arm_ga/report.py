@@ -11,6 +11,7 @@ import os
 
 from cyl_arm_ga import figures
 from cyl_arm_ga.comparison_bag import json_safe
+from cyl_arm_ga.report_deployment import deployment_section
 from cyl_arm_smc.laws import GENE_NAMES
 
 
@@ -284,6 +285,9 @@ def write_report(comparison, directory, command, redrawn=False):
                   *_tradeoff_lines(tradeoff), '',
                   *_image(path, directory, 'ISE against chattering of the GA\'s best for each '
                           'weight, with the presets for reference')]
+    deployment = comparison.studies.get('deployment')
+    if deployment:
+        lines += deployment_section(deployment, directory, figure_dir)
     lines += ['## Reproduce', '',
               f'- `{run.get("command", "ros2 run cyl_arm_ga compare")}`',
               f'- Redraw from the bag: `ros2 run cyl_arm_ga compare --from-bags '
