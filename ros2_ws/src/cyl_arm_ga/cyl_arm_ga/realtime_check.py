@@ -53,6 +53,7 @@ class RealtimeCheck:
     twin_ise: float           # the twin's 1khz_deploy episode (None if it diverges)
     ratio: float              # ise / twin_ise
     within_tolerance: bool    # bounded and |ratio − 1| <= TOLERANCE
+    delay_periods: dict       # percentiles of the applied τ's delay (loop_delay)
     wall_time_s: float
     bag: str
 
@@ -76,6 +77,21 @@ def analyse(stamps_ns, positions, scenario, window=ISE_WINDOW, reference=None):
     return ise, missing, float(stamps_ns[-1] / 1e9) if len(k) else 0.0
 
 
+def loop_delay(stamps_ns, efforts, answers, period_ns, limit):
+    """Percentiles of the delay (control periods) of the τ the sim applied: the effort of
+    state k + 1 was applied over period k; the command it came from (matched by value,
+    clipped to the actuator limits) answered state j, so its delay is k − j (0: in time)."""
+    clipped = {tuple(float(min(lim, max(-lim, v))) for v, lim in zip(values, limit)): stamp
+               for values, stamp in answers.items()}
+    delays = [k - clipped[effort] // period_ns
+              for k, effort in enumerate(efforts[1:]) if effort in clipped]
+    if not delays:
+        return {}
+    p50, p90, p99, worst = np.percentile(delays, (50, 90, 99, 100))
+    return {'p50': float(p50), 'p90': float(p90), 'p99': float(p99), 'max': float(worst),
+            'matched': len(delays)}
+
+
 def twin_prediction(scenario, config):
     twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
                 phi_s=config.phi_s, phi_r=config.phi_r)
@@ -84,8 +100,9 @@ def twin_prediction(scenario, config):
 
 
 def result_of(params_file, scenario, duration, recorded, bag):
-    """The RealtimeCheck of a finished run (`recorded`: stamps, positions, reason, wall)."""
-    stamps, positions, reason, wall = recorded
+    """The RealtimeCheck of a finished run (`recorded`: what realtime_loop.run_loop
+    returns)."""
+    stamps, positions, efforts, answers, reason, wall = recorded
     config = config_from_parameters(parameters_from_file(params_file), source=params_file)
     ise, missing, sim_time = analyse(stamps, positions, scenario)
     twin_ise = twin_prediction(scenario, config)
@@ -96,6 +113,8 @@ def result_of(params_file, scenario, duration, recorded, bag):
         bounded=bounded, reason=reason, missing_states=missing, ise=ise, twin_ise=twin_ise,
         ratio=ratio, within_tolerance=bool(bounded and ratio is not None
                                            and abs(ratio - 1.0) <= TOLERANCE),
+        delay_periods=loop_delay(stamps, efforts, answers, scenario.period_ns,
+                                 scenario.actuator_limit),
         wall_time_s=wall, bag=bag)
 
 

@@ -13,12 +13,14 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from cyl_arm_ga.bag import BagReader
 from cyl_arm_ga.bag import BagWriter
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.workers import Worker
+from cyl_arm_sim.sim_node import answered_stamp
 
 
 START_TIMEOUT = 60.0  # s: the first start compiles the numba kernels if not cached
@@ -76,23 +78,32 @@ class _Loop:
 
 
 def states_from_bag(path, namespace):
-    """(stamps ns, positions) of the joint_states of the last episode in the bag (from its
-    last stamp 0: the reset's initial state)."""
-    topic = f'{namespace.rstrip("/")}/joint_states'
-    stamps, positions = [], []
-    for message in BagReader(path).messages([topic]):
+    """(stamps ns, positions, efforts, {command values: stamp answered}) of the last episode
+    in the bag (from its last stamp 0: the reset's initial state)."""
+    ns = namespace.rstrip('/')
+    stamps, positions, efforts, answers = [], [], [], {}
+    for message in BagReader(path).messages([f'{ns}/joint_states',
+                                             f'{ns}/effort_controller/commands']):
+        if message.topic.endswith('/commands'):
+            command = deserialize_message(message.data, Float64MultiArray)
+            stamp = answered_stamp(command)
+            if stamp is not None:
+                answers[tuple(command.data)] = stamp
+            continue
         state = deserialize_message(message.data, JointState)
         stamp = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
         if stamp == 0:
-            stamps, positions = [], []
+            stamps, positions, efforts = [], [], []
         stamps.append(stamp)
         positions.append(list(state.position))
-    return np.array(stamps, dtype=np.int64), np.array(positions).reshape(-1, 3)
+        efforts.append(tuple(state.effort))
+    return (np.array(stamps, dtype=np.int64), np.array(positions).reshape(-1, 3), efforts,
+            answers)
 
 
 def run_loop(params_file, scenario, duration, bag_path, namespace):
-    """Run the loop for `duration` s after a reset; returns (stamps, positions, divergence
-    reason, wall time) with the states read back from the bag at `bag_path`."""
+    """Run the loop for `duration` s after a reset; returns (stamps, positions, efforts,
+    command answers, divergence reason, wall time), read back from the bag."""
     context = rclpy.Context()
     rclpy.init(context=context)
     loop, tap = None, None
@@ -117,5 +128,4 @@ def run_loop(params_file, scenario, duration, bag_path, namespace):
         if loop is not None:
             loop.close()
         rclpy.try_shutdown(context=context)
-    stamps, positions = states_from_bag(bag_path, namespace)
-    return stamps, positions, reason, wall
+    return (*states_from_bag(bag_path, namespace), reason, wall)

@@ -78,7 +78,16 @@ def _realtime_lines(realtime):
             f'against the twin\'s {_number(realtime["twin_ise"])} (ratio '
             f'{_number(realtime["ratio"], 3)}; ±30 % asked: '
             f'{"met" if realtime["within_tolerance"] else "not met"}); '
-            f'{realtime["missing_states"]} states missing from the recording.']
+            f'{realtime["missing_states"]} states missing from the recording.' + _lag(realtime)]
+
+
+def _lag(realtime):
+    delay = realtime.get('delay_periods') or {}
+    if not delay:
+        return ''
+    return (f' The loop\'s own delay (periods between the state a command answered and the '
+            f'period it was applied over, {delay["matched"]} periods matched): median '
+            f'{delay["p50"]:g}, 99th percentile {delay["p99"]:g}, worst {delay["max"]:g}.')
 
 
 def _front_lines(front, directory, figure_dir):

@@ -9,6 +9,7 @@ import pytest
 
 from cyl_arm_ga.bag import BagReader
 from cyl_arm_ga.realtime_check import analyse
+from cyl_arm_ga.realtime_check import loop_delay
 from cyl_arm_ga.realtime_check import main
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import get_scenario
@@ -27,9 +28,24 @@ def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
     assert result['ise'] == pytest.approx(result['twin_ise'], rel=0.3)
     assert result['within_tolerance'] and code == 0
     assert result['missing_states'] == 0
+    delay = result['delay_periods']
+    assert 0.0 <= delay['p50'] <= delay['p99'] <= delay['max']
+    assert delay['matched'] > 9000  # nearly every applied τ traced back to its command
     topics = {t.name for t in BagReader(tmp_path / 'bag').topics}
     assert '/cyl_arm_realtime_check/joint_states' in topics
     assert '/cyl_arm_realtime_check/effort_controller/commands' in topics
+
+
+def test_loop_delay_traces_each_applied_tau_to_the_state_its_command_answered():
+    period = 1_000_000
+    commands = {(float(k), 0.0, 9000.0 + k): k * period for k in range(6)}
+    # applied over period k: the answer to state k (in time), then to k − 1 (late), clipped
+    efforts = [(0.0, 0.0, 0.0), (0.0, 0.0, 6000.0), (1.0, 0.0, 6000.0), (1.0, 0.0, 6000.0),
+               (3.0, 0.0, 6000.0)]
+    delay = loop_delay(np.arange(5) * period, efforts, commands, period,
+                       (3000.0, 6000.0, 6000.0))
+    assert delay['matched'] == 4
+    assert (delay['p50'], delay['max']) == (0.0, 1.0)  # delays 0, 0, 1, 0
 
 
 def test_analyse_takes_the_ise_window_and_counts_gaps_and_duplicates():
