@@ -10,7 +10,7 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = {'cyl_arm_sim': {'sim'}, 'cyl_arm_smc': {'smc'},
-            'cyl_arm_ga': {'optimizer', 'evaluate', 'compare'}}
+            'cyl_arm_ga': {'optimizer', 'evaluate', 'compare', 'realtime_check'}}
 
 
 def run(*cmd, timeout=60, **kwargs):
