@@ -2,7 +2,8 @@
 starts it, driven by a node of the test's own context. No mocks.
 
 Shown: a lockstep episode runs exactly K steps and its JointState stream equals the core
-Simulator's episode to the last bit (with and without a disturbance); a late subscriber gets
+Simulator's episode to the last bit (with and without a disturbance, and with the one-period
+actuation delay, actuator limits and a plant of a set of 1khz_deploy); a late subscriber gets
 the initial state; realtime keeps its rate; sim/reset restores the initial state and t = 0;
 refused parameters leave the running values unchanged; refused commands do not move the
 plant; a divergence stops the episode (state_bound); invalid start arguments exit non-zero.
