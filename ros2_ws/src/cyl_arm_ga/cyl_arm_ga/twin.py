@@ -16,6 +16,8 @@ from cyl_arm_ga.metrics import episode_metrics
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
+from cyl_arm_sim.integrator import step_time
+from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import jit
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ControllerConfig
@@ -32,6 +34,7 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
     state = np.zeros(N_STATE)
     out = np.zeros((5, 3))
     work = np.zeros((6, 6))
+    det_sign = inertia_det_sign(x, plant)
     dt = period_ns / 1e9
     squared_error = 0.0
     record = traces.shape[0] > 0
@@ -43,7 +46,7 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
         if record:
             traces[k, 0:4] = out[0:4]
             traces[k, 4] = x[0:3]
-        status = advance(x, out[0], t, dt, substeps, plant, disturbances, work)
+        status = advance(x, out[0], t, dt, substeps, plant, disturbances, work, det_sign)
         if status != RUNNING:
             return dt * squared_error, status, k
     return dt * squared_error, RUNNING, steps
@@ -118,5 +121,5 @@ class Twin:
         metrics = episode_metrics(t, traces[:, 2], traces[:, 0], scenario.dt,
                                   scenario.duration, scenario.error_window_start)
         return Episode(metrics=metrics, diverged=diverged, reason=STATUS_REASONS[status],
-                       diverged_at=float(last * scenario.dt) if diverged else None,
+                       diverged_at=step_time(last, scenario.period_ns) if diverged else None,
                        steps=int(last), t=t, traces=traces)

@@ -130,7 +130,7 @@ def test_twin_is_the_nodes_loop(twins):
         control(t, x, genes, twin.settings, twin.reference, twin.nominal, state, out)
         taus.append(out[0].copy())
         assert advance(x, out[0], t, scenario.dt, scenario.substeps, twin.plant,
-                       twin.disturbances, work) == RUNNING
+                       twin.disturbances, work, 1.0) == RUNNING
     episode = twin.episode(genes)
     np.testing.assert_array_equal(episode.traces[:, 0], taus)
     np.testing.assert_array_equal(episode.traces[:, 4], positions)

@@ -1,7 +1,8 @@
 # Benchmark scenarios of SPEC 4. Times in s, forces in N. Selected by name (`scenario`
 # parameter of sim and optimizer, `--scenario` of evaluate).
 # Optional keys: plant_scale {m1, m2, m3, I1} (the plant against the controller's nominal
-# model), friction [Fv1, Fv2, Fv3], torque_limit [N·m, N, N], t_from (start of e_max).
+# model), friction [Fv1, Fv2, Fv3], torque_limit [N·m, N, N], t_from (start of e_max),
+# model (`lagrange`, the default, or `paper`: the printed matrices of SPEC 1.2).
 paper:
   control_period: 1.0e-4   # 10 kHz, close to the paper's continuous-time setting
   substeps: 1

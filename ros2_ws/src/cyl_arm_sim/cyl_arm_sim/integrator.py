@@ -3,8 +3,11 @@
 The command τ is held over each control period Δ (zero-order hold); within the period the
 plant is integrated by classical RK4 with `substeps` equal steps h = Δ/substeps, and f_ext is
 evaluated at each RK4 stage time. `advance` works in place on a state x = [q, q̇] (shape (6,))
-and never integrates through a failure: on a near-singular M or a non-finite value it leaves x
-at the start of the period and reports why.
+and never integrates through a failure: at every RK4 stage M is singular (SPEC 1.2) when its
+reciprocal condition number is below 1e-9, when the solve is not finite, or when det M has
+the other sign than at the episode's start (`det_sign`, from `inertia_det_sign(x0, p)`: a
+computed-torque controller on the same model can make the solve step over the zero unseen);
+then x is left at the start of the period and the reason reported.
 
 Disturbances are rows of a (n, 6) array [joint, shape, magnitude, start, duration, frequency]
 (`disturbance_row` builds one), so that the compiled loop can evaluate them without objects.
@@ -15,6 +18,7 @@ import math
 import numpy as np
 
 from cyl_arm_sim.model import acceleration
+from cyl_arm_sim.model import inertia_det
 from cyl_arm_sim.model import jit
 
 
@@ -77,12 +81,13 @@ def external_force(t, disturbances):
 
 
 @jit
-def _derivative(x, tau, t, p, disturbances, k, row):
-    """k[row] = [q̇, q̈] at (t, x); False where M is singular or q̈ is not finite."""
+def _derivative(x, tau, t, p, disturbances, k, row, det_sign):
+    """k[row] = [q̇, q̈] at (t, x); False where M is singular, q̈ is not finite, or det M has
+    left the sign `det_sign` of the episode's start."""
     a0, a1, a2, ok = acceleration(x, tau, external_force(t, disturbances), p)
     k[row, 0], k[row, 1], k[row, 2] = x[3], x[4], x[5]
     k[row, 3], k[row, 4], k[row, 5] = a0, a1, a2
-    return ok
+    return ok and inertia_det(x, p) * det_sign > 0.0
 
 
 @jit
@@ -92,12 +97,12 @@ def _stage(x, k, row, factor, work):
 
 
 @jit
-def advance(x, tau, t0, dt, substeps, p, disturbances, work):
+def advance(x, tau, t0, dt, substeps, p, disturbances, work, det_sign):
     """Integrate x over one control period [t0, t0 + dt] with τ held; returns a status code.
 
     `work` (6, 6) is scratch, so that the hot loop allocates nothing: rows 0-3 the RK4
     slopes, row 4 the stage state, row 5 x at t0 (restored on failure: nothing is integrated
-    through a singular M).
+    through a singular M). `det_sign` is the sign of det M at the episode's start.
     """
     stage = work[4]
     for i in range(6):
@@ -105,13 +110,13 @@ def advance(x, tau, t0, dt, substeps, p, disturbances, work):
     h = dt / substeps
     for j in range(substeps):
         t = t0 + j * h
-        ok = _derivative(x, tau, t, p, disturbances, work, 0)
+        ok = _derivative(x, tau, t, p, disturbances, work, 0, det_sign)
         _stage(x, work, 0, 0.5 * h, work)
-        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 1)
+        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 1, det_sign)
         _stage(x, work, 1, 0.5 * h, work)
-        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 2)
+        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 2, det_sign)
         _stage(x, work, 2, h, work)
-        ok &= _derivative(stage, tau, t + h, p, disturbances, work, 3)
+        ok &= _derivative(stage, tau, t + h, p, disturbances, work, 3, det_sign)
         if not ok:
             for i in range(6):
                 x[i] = work[5, i]

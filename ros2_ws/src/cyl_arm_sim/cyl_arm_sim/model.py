@@ -12,11 +12,21 @@ link's mass m3 at radius q3:
     G(q) = [0, (m2 + m3)·g, 0],   F(q̇) = Fv ⊙ q̇
 m1 does not enter: the column rotates but does not translate.
 
+Model `paper` (SPEC 1.2): the matrices of the paper's Section 5 exactly as printed, with
+s = sin θ1, c = cos θ1, I3 = the I1 parameter:
+    τ = M(q)·q̈ + V(q)·[θ̇1², q̇2², q̇3²] + X(q)·[θ̇1q̇2, θ̇1q̇3, q̇2q̇3] + G (+ F + f_ext)
+    M = [[(4·m1·s − 4·m2·c)·q3 + I3, 0, (m1 + m2)·s·c·q3], [0, m3, 0],
+         [m1·s·c, 0, 2·(m1·s + m2·c)]]
+    V = [[(m1·s − m2·c)·q3, 0, −m1·c + m2·s], [0, 0, 0], [2·q3·(m1·s − m2·c), 0, 0]]
+    X = [[0, −(m1 + m2)·s·c·q3, 0], [0, 0, 0], [0, −(m1 + m2)·s·c, 0]]
+Here C(q, q̇) q̇ stands for V·q̇² + X·(cross products). This M is not symmetric and is
+indefinite: det M = m3·(M11·M33 − M13·M31) changes sign on the paper's own reference, so the
+integrator's guard (rcond, finite solve, the sign of det M) ends such episodes.
+
 The functions are numba-compiled and take the parameters packed as a float array
-(`PlantParams.as_array()`), so that the simulator node, the controller's nominal model and the
-in-process twin run the very same machine code. Model `paper` (SPEC 1.2) needs the matrices
-printed in the paper's Section 5, which are not part of this project's sources; it is refused
-with that reason rather than guessed.
+(`PlantParams.as_array()`, the last entry the model's code), so that the simulator node, the
+controller's nominal model and the in-process twin run the very same machine code; each
+function branches on the code, and the `lagrange` arithmetic is the same either way.
 """
 
 from dataclasses import dataclass
@@ -27,10 +37,11 @@ import numpy as np
 
 
 # Indices into the packed parameter array.
-M1, M2, M3, I1, GRAVITY, FV1, FV2, FV3 = range(8)
-N_PARAMS = 8
+M1, M2, M3, I1, GRAVITY, FV1, FV2, FV3, MODEL = range(9)
+N_PARAMS = 9
 
-MODELS = ('lagrange',)
+MODELS = ('lagrange', 'paper')
+LAGRANGE, PAPER = 0.0, 1.0  # model codes in p[MODEL]
 # Below this reciprocal condition number M is treated as singular (SPEC 1.2).
 RCOND_SINGULAR = 1e-9
 
@@ -52,10 +63,6 @@ class PlantParams:
     model: str = 'lagrange'
 
     def __post_init__(self):
-        if self.model == 'paper':
-            raise ValueError(
-                "model 'paper' needs the inertia, velocity-product and gravity matrices printed "
-                "in Section 5 of the paper, which this project does not have; use 'lagrange'")
         if self.model not in MODELS:
             raise ValueError(f"model must be one of {MODELS}, got {self.model!r}")
         for name in ('m1', 'm2', 'm3', 'I1'):
@@ -75,13 +82,39 @@ class PlantParams:
                            self.friction, self.model)
 
     def as_array(self):
-        return np.array([self.m1, self.m2, self.m3, self.I1, self.g, *self.friction])
+        return np.array([self.m1, self.m2, self.m3, self.I1, self.g, *self.friction,
+                         MODELS.index(self.model)], dtype=float)
+
+
+@jit
+def _printed_inertia(theta1, q3, p):
+    """The four entries of the printed M that are not constant: (M11, M13, M31, M33)."""
+    s, c = math.sin(theta1), math.cos(theta1)
+    m1, m2 = p[M1], p[M2]
+    return ((4.0 * m1 * s - 4.0 * m2 * c) * q3 + p[I1], (m1 + m2) * s * c * q3, m1 * s * c,
+            2.0 * (m1 * s + m2 * c))
+
+
+@jit
+def _printed_velocity_terms(q, qd, p):
+    """Rows 1 and 3 of V·[θ̇1², q̇2², q̇3²] + X·[θ̇1q̇2, θ̇1q̇3, q̇2q̇3] (row 2 is zero)."""
+    s, c = math.sin(q[0]), math.cos(q[0])
+    m1, m2 = p[M1], p[M2]
+    v11 = (m1 * s - m2 * c) * q[2]
+    x12 = -(m1 + m2) * s * c
+    row0 = v11 * qd[0] * qd[0] + (-m1 * c + m2 * s) * qd[2] * qd[2] + x12 * q[2] * qd[0] * qd[2]
+    row2 = 2.0 * v11 * qd[0] * qd[0] + x12 * qd[0] * qd[2]
+    return row0, row2
 
 
 @jit
 def M(q, p):
-    """Inertia matrix M(q), symmetric positive definite."""
+    """Inertia matrix M(q): `lagrange` symmetric positive definite, `paper` as printed."""
     out = np.zeros((3, 3))
+    if p[MODEL] == PAPER:
+        out[0, 0], out[0, 2], out[2, 0], out[2, 2] = _printed_inertia(q[0], q[2], p)
+        out[1, 1] = p[M3]
+        return out
     out[0, 0] = p[I1] + p[M3] * q[2] * q[2]
     out[1, 1] = p[M2] + p[M3]
     out[2, 2] = p[M3]
@@ -89,9 +122,57 @@ def M(q, p):
 
 
 @jit
-def C(q, qd, p):
-    """Coriolis/centrifugal matrix from the Christoffel symbols (Ṁ − 2C is skew-symmetric)."""
+def V(q, p):
+    """The printed matrix of the squared velocities [θ̇1², q̇2², q̇3²] (model `paper`)."""
+    s, c = math.sin(q[0]), math.cos(q[0])
+    m1, m2 = p[M1], p[M2]
     out = np.zeros((3, 3))
+    out[0, 0] = (m1 * s - m2 * c) * q[2]
+    out[0, 2] = -m1 * c + m2 * s
+    out[2, 0] = 2.0 * q[2] * (m1 * s - m2 * c)
+    return out
+
+
+@jit
+def X(q, p):
+    """The printed matrix of the cross products [θ̇1q̇2, θ̇1q̇3, q̇2q̇3] (model `paper`)."""
+    s, c = math.sin(q[0]), math.cos(q[0])
+    out = np.zeros((3, 3))
+    out[0, 1] = -(p[M1] + p[M2]) * s * c * q[2]
+    out[2, 1] = -(p[M1] + p[M2]) * s * c
+    return out
+
+
+@jit
+def inertia_det(q, p):
+    """det M(q), in closed form (q may also be a state [q, q̇])."""
+    if p[MODEL] == PAPER:
+        m11, m13, m31, m33 = _printed_inertia(q[0], q[2], p)
+        return p[M3] * (m11 * m33 - m13 * m31)
+    return (p[I1] + p[M3] * q[2] * q[2]) * (p[M2] + p[M3]) * p[M3]
+
+
+@jit
+def inertia_det_sign(q, p):
+    """+1 or −1, the sign of det M(q); 0 where it is zero or not finite. Along a continuous
+    path the sign cannot change without passing through a singular M (SPEC 1.2)."""
+    det = inertia_det(q, p)
+    return 1.0 if det > 0.0 else (-1.0 if det < 0.0 else 0.0)
+
+
+@jit
+def C(q, qd, p):
+    """Coriolis/centrifugal matrix. `lagrange`: from the Christoffel symbols (Ṁ − 2C is
+    skew-symmetric). `paper`: the printed V and X arranged so that C q̇ = V·q̇² + X·(q̇ cross
+    products), which is not a Christoffel matrix (the printed M is not symmetric)."""
+    out = np.zeros((3, 3))
+    if p[MODEL] == PAPER:
+        v, x = V(q, p), X(q, p)
+        for i in range(3):
+            out[i, 0] = v[i, 0] * qd[0] + x[i, 0] * qd[1] + x[i, 1] * qd[2]
+            out[i, 1] = v[i, 1] * qd[1] + x[i, 2] * qd[2]
+            out[i, 2] = v[i, 2] * qd[2]
+        return out
     m3q3 = p[M3] * q[2]
     out[0, 0] = m3q3 * qd[2]
     out[0, 2] = m3q3 * qd[0]
@@ -102,13 +183,16 @@ def C(q, qd, p):
 @jit
 def coriolis_vector(q, qd, p):
     """C(q, q̇) q̇, written out (what the integrator and the controller use)."""
+    if p[MODEL] == PAPER:
+        row0, row2 = _printed_velocity_terms(q, qd, p)
+        return np.array([row0, 0.0, row2])
     m3q3 = p[M3] * q[2]
     return np.array([2.0 * m3q3 * qd[2] * qd[0], 0.0, -m3q3 * qd[0] * qd[0]])
 
 
 @jit
 def G(q, p):
-    """Gravity vector: only the vertical joint q2 carries weight."""
+    """Gravity vector: only the vertical joint q2 carries weight (as printed, too)."""
     return np.array([0.0, (p[M2] + p[M3]) * p[GRAVITY], 0.0])
 
 
@@ -186,13 +270,30 @@ def inverse_dynamics(q, qd, qdd, p):
 
 
 @jit
+def _printed_acceleration(x, tau, f_ext, p):
+    """forward_dynamics of `paper` at the state x = [q, q̇]: the guarded solve of solve3."""
+    q, qd = x[:3], x[3:]
+    inertia = M(q, p)
+    row0, row2 = _printed_velocity_terms(q, qd, p)
+    rhs = np.empty(3)
+    rhs[0] = tau[0] - f_ext[0] - row0 - p[FV1] * qd[0]
+    rhs[1] = tau[1] - f_ext[1] - p[FV2] * qd[1] - (p[M2] + p[M3]) * p[GRAVITY]
+    rhs[2] = tau[2] - f_ext[2] - row2 - p[FV3] * qd[2]
+    qdd, rcond = solve3(inertia, rhs)
+    ok = rcond >= RCOND_SINGULAR and math.isfinite(qdd[0] + qdd[1] + qdd[2])
+    return qdd[0], qdd[1], qdd[2], ok
+
+
+@jit
 def acceleration(x, tau, f_ext, p):
-    """forward_dynamics of `lagrange` at the state x = [q, q̇], written out for the hot loop
+    """forward_dynamics at the state x = [q, q̇]; `lagrange` written out for the hot loop
     (no temporaries, no array views).
 
-    M is diagonal, so its reciprocal condition number is min(M_ii) / max(M_ii).
+    The `lagrange` M is diagonal, so its reciprocal condition number is min(M_ii) / max(M_ii).
     Returns (q̈1, q̈2, q̈3, ok).
     """
+    if p[MODEL] == PAPER:
+        return _printed_acceleration(x, tau, f_ext, p)
     m3q3 = p[M3] * x[2]
     m11 = p[I1] + m3q3 * x[2]
     m22 = p[M2] + p[M3]
@@ -211,6 +312,12 @@ def rigid_body_torque(x, qdd, p):
     """M q̈ + C q̇ + G at the state x = [q, q̇], written out (no friction): the computed-torque
     term of the controller's nominal model. Returns a 3-tuple; equals inverse_dynamics with
     Fv = 0."""
+    if p[MODEL] == PAPER:
+        m11, m13, m31, m33 = _printed_inertia(x[0], x[2], p)
+        row0, row2 = _printed_velocity_terms(x[:3], x[3:], p)
+        return (m11 * qdd[0] + m13 * qdd[2] + row0,
+                p[M3] * qdd[1] + (p[M2] + p[M3]) * p[GRAVITY],
+                m31 * qdd[0] + m33 * qdd[2] + row2)
     m3q3 = p[M3] * x[2]
     tau0 = (p[I1] + m3q3 * x[2]) * qdd[0] + 2.0 * m3q3 * x[5] * x[3]
     tau1 = (p[M2] + p[M3]) * qdd[1] + (p[M2] + p[M3]) * p[GRAVITY]

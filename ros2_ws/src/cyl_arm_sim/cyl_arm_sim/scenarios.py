@@ -8,6 +8,7 @@ sample times t_k = k·Δ are then exactly what a JointState stamp carries.
 
 from dataclasses import dataclass
 from dataclasses import field
+from dataclasses import replace
 import math
 import os
 
@@ -48,6 +49,7 @@ class Scenario:
     torque_limit: tuple = (math.inf, math.inf, math.inf)
     t_from: float = None
     initial_state: tuple = INITIAL_STATE
+    model: str = 'lagrange'  # of the plant and of the controller's nominal model (SPEC 1.2)
 
     def __post_init__(self):
         if not (math.isfinite(self.control_period) and self.control_period > 0.0):
@@ -90,8 +92,12 @@ class Scenario:
             return NO_DISTURBANCE.copy()
         return np.array([disturbance_row(**d) for d in self.disturbances])
 
+    def with_model(self, model):
+        """The same scenario on another model (None or '': unchanged)."""
+        return replace(self, model=model) if model else self
+
     def nominal_params(self):
-        return PlantParams()
+        return PlantParams(model=self.model)
 
     def plant_params(self):
         scale = dict(self.plant_scale)
@@ -100,7 +106,7 @@ class Scenario:
             raise ValueError(f'{self.name}: plant_scale keys are m1, m2, m3, I1; got {unknown}')
         scaled = PlantParams().scaled(**scale)
         return PlantParams(scaled.m1, scaled.m2, scaled.m3, scaled.I1, scaled.g,
-                           tuple(self.friction))
+                           tuple(self.friction), self.model)
 
 
 def load_scenarios(path=None):

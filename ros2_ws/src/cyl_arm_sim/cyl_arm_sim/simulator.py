@@ -15,6 +15,7 @@ from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
+from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import INITIAL_STATE
 
@@ -62,9 +63,11 @@ class Simulator:
         """Swap in a new configuration; the state carries over (takes effect at next step)."""
         self.config = config
         self._p = config.plant.as_array()
+        self._det_sign = inertia_det_sign(self.x, self._p)  # the new plant's path starts here
 
     def reset(self):
         self.x = np.array(self.config.initial_state)
+        self._det_sign = inertia_det_sign(self.x, self._p)
         self.k = 0
         self.tau = np.zeros(3)  # the command applied over the last period
         self.status = READY
@@ -89,7 +92,7 @@ class Simulator:
             return self.status
         tau = np.array(tau, dtype=float)
         code = advance(self.x, tau, self.t, self.config.dt, self.config.substeps, self._p,
-                       self.config.disturbances, self._work)
+                       self.config.disturbances, self._work, self._det_sign)
         if code != RUNNING:
             self.status, self.reason = DIVERGED, STATUS_REASONS[code]
             return self.status

@@ -1,4 +1,5 @@
 """Physics of the `lagrange` plant (SPEC 1.1): identities of M, C, G, F and the dynamics.
+(The printed `paper` model of SPEC 1.2 is test_paper_model's.)
 
     M(q) q̈ + C(q, q̇) q̇ + F(q̇) + G(q) = τ − f_ext
 
@@ -140,7 +141,7 @@ def trajectory(p, seed, steps=200, dt=2e-3):
     states = []
     for k in range(steps):
         tau = rng.uniform(-50.0, 50.0, 3) + G(x[:3], p)
-        assert advance(x, tau, k * dt, dt, 2, p, NO_DISTURBANCE, work) == RUNNING
+        assert advance(x, tau, k * dt, dt, 2, p, NO_DISTURBANCE, work, 1.0) == RUNNING
         states.append(x.copy())
     return np.array(states)
 
@@ -359,7 +360,8 @@ def test_default_parameters_are_the_papers():
     assert (p.m1, p.m2, p.m3, p.I1, p.g) == (36.367405, 12.632222, 23.735183, 1.0, 9.8)
     assert p.friction == (0.0, 0.0, 0.0)
     np.testing.assert_array_equal(p.as_array(),
-                                  [36.367405, 12.632222, 23.735183, 1.0, 9.8, 0.0, 0.0, 0.0])
+                                  [36.367405, 12.632222, 23.735183, 1.0, 9.8, 0.0, 0.0, 0.0,
+                                   0.0])  # the last entry: model code 0, `lagrange`
 
 
 @pytest.mark.parametrize('field', ['m1', 'm2', 'm3', 'I1'])
@@ -382,13 +384,9 @@ def test_friction_must_be_three_finite_non_negative_values(friction):
         PlantParams(friction=friction)
 
 
-def test_paper_model_is_refused_with_its_reason():
-    with pytest.raises(ValueError, match=r"model 'paper'.*Section 5.*use 'lagrange'"):
-        PlantParams(model='paper')
-
-
 def test_unknown_model_is_refused():
-    with pytest.raises(ValueError, match=r"model must be one of \('lagrange',\), got 'rrr'"):
+    with pytest.raises(ValueError,
+                       match=r"model must be one of \('lagrange', 'paper'\), got 'rrr'"):
         PlantParams(model='rrr')
 
 

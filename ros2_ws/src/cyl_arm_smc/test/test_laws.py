@@ -65,7 +65,8 @@ def closed_loop(config, period_ns, steps, substeps=1):
     for k in range(steps):
         control(t[k], x, genes, settings, REFERENCE, NOMINAL, state, out)
         record[k] = out
-        assert advance(x, out[0], t[k], dt, substeps, NOMINAL, NO_DISTURBANCE, work) == RUNNING
+        assert advance(x, out[0], t[k], dt, substeps, NOMINAL, NO_DISTURBANCE, work,
+                       1.0) == RUNNING
     return t, record
 
 

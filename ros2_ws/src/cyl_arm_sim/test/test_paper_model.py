@@ -1,0 +1,250 @@
+"""Model `paper` (SPEC 1.2): the matrices of the paper's Section 5 as printed, and the guard
+that ends an episode at their singularity.
+
+    τ = M(q)·q̈ + V(q)·[θ̇1², q̇2², q̇3²] + X(q)·[θ̇1q̇2, θ̇1q̇3, q̇2q̇3] + G (+ F + f_ext)
+
+The printed entries are rebuilt here from SPEC 1.2 in plain numpy; the compiled functions must
+match them, and the dynamics must be one model (forward of inverse is the identity, the
+written-out hot-loop functions equal the generic ones). The guard fires by each of its three
+rules: a reciprocal condition number below 1e-9, a non-finite solve, and det M of the other
+sign than at the episode's start where every solve passes.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from cyl_arm_sim.integrator import advance
+from cyl_arm_sim.integrator import NO_DISTURBANCE
+from cyl_arm_sim.integrator import RUNNING
+from cyl_arm_sim.integrator import SINGULAR_INERTIA
+from cyl_arm_sim.model import acceleration
+from cyl_arm_sim.model import C
+from cyl_arm_sim.model import coriolis_vector
+from cyl_arm_sim.model import F
+from cyl_arm_sim.model import forward_dynamics
+from cyl_arm_sim.model import G
+from cyl_arm_sim.model import inertia_det
+from cyl_arm_sim.model import inertia_det_sign
+from cyl_arm_sim.model import inverse_dynamics
+from cyl_arm_sim.model import M
+from cyl_arm_sim.model import PlantParams
+from cyl_arm_sim.model import RCOND_SINGULAR
+from cyl_arm_sim.model import rigid_body_torque
+from cyl_arm_sim.model import solve3
+from cyl_arm_sim.model import V
+from cyl_arm_sim.model import X
+from cyl_arm_sim.simulator import DIVERGED
+from cyl_arm_sim.simulator import SimConfig
+from cyl_arm_sim.simulator import Simulator
+
+
+PAPER = PlantParams(model='paper')
+P = PAPER.as_array()
+ZERO = np.zeros(3)
+
+
+def printed(q, params=PAPER):
+    """M, V, X and G of SPEC 1.2, entry by entry (I3 is the I1 parameter)."""
+    s, c = math.sin(q[0]), math.cos(q[0])
+    m1, m2, m3, i3, g = params.m1, params.m2, params.m3, params.I1, params.g
+    q3 = q[2]
+    inertia = np.array([[(4 * m1 * s - 4 * m2 * c) * q3 + i3, 0.0, (m1 + m2) * s * c * q3],
+                        [0.0, m3, 0.0],
+                        [m1 * s * c, 0.0, 2 * (m1 * s + m2 * c)]])
+    squares = np.array([[(m1 * s - m2 * c) * q3, 0.0, -m1 * c + m2 * s],
+                        [0.0, 0.0, 0.0],
+                        [2 * q3 * (m1 * s - m2 * c), 0.0, 0.0]])
+    cross = np.array([[0.0, -(m1 + m2) * s * c * q3, 0.0],
+                      [0.0, 0.0, 0.0],
+                      [0.0, -(m1 + m2) * s * c, 0.0]])
+    return inertia, squares, cross, np.array([0.0, g * (m2 + m3), 0.0])
+
+
+def velocity_products(qd):
+    return (np.array([qd[0] ** 2, qd[1] ** 2, qd[2] ** 2]),
+            np.array([qd[0] * qd[1], qd[0] * qd[2], qd[1] * qd[2]]))
+
+
+def regular_states(seed, n=200):
+    """(q, q̇, q̈) with θ1 any angle, |q2| ≤ 1, |q3| ≤ 2, keeping those where M is far from
+    singular (rcond ≥ 1e-4), where the round trips are well conditioned."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform([-np.pi, -1.0, -2.0], [np.pi, 1.0, 2.0], size=(4 * n, 3))
+    keep = [i for i in range(len(q)) if solve3(M(q[i], P), np.ones(3))[1] >= 1e-4][:n]
+    assert len(keep) == n
+    qd = rng.uniform(-3.0, 3.0, size=(n, 3))
+    qdd = rng.uniform(-20.0, 20.0, size=(n, 3))
+    return q[keep], qd, qdd
+
+
+def test_matrices_are_the_printed_ones():
+    q, qd, _ = regular_states(1)
+    for qi, qdi in zip(q, qd):
+        inertia, squares, cross, gravity = printed(qi)
+        np.testing.assert_allclose(M(qi, P), inertia, rtol=1e-14, atol=1e-13)
+        np.testing.assert_allclose(V(qi, P), squares, rtol=1e-14, atol=1e-13)
+        np.testing.assert_allclose(X(qi, P), cross, rtol=1e-14, atol=1e-13)
+        np.testing.assert_array_equal(G(qi, P), gravity)
+        sq, cr = velocity_products(qdi)
+        np.testing.assert_allclose(coriolis_vector(qi, qdi, P), squares @ sq + cross @ cr,
+                                   rtol=1e-12, atol=1e-11)
+        np.testing.assert_allclose(C(qi, qdi, P) @ qdi, coriolis_vector(qi, qdi, P),
+                                   rtol=1e-12, atol=1e-11)
+
+
+def test_printed_inertia_is_not_symmetric_and_its_determinant_takes_both_signs():
+    q = regular_states(2)[0]
+    asymmetry = [abs(M(qi, P)[0, 2] - M(qi, P)[2, 0]) for qi in q]
+    assert min(asymmetry) >= 0.0 and np.median(asymmetry) > 1.0
+    inertia = M(np.array([0.5, 0.0, 0.5]), P)
+    assert not np.array_equal(inertia, inertia.T)
+    signs = {inertia_det_sign(qi, P) for qi in q}
+    assert signs == {-1.0, 1.0}
+
+
+def test_inertia_det_is_the_determinant():
+    for qi in regular_states(3)[0]:
+        assert inertia_det(qi, P) == pytest.approx(np.linalg.det(M(qi, P)), rel=1e-12)
+        # closed form of SPEC 1.2: det M = m3·(M11·M33 − M13·M31)
+        m = printed(qi)[0]
+        assert inertia_det(qi, P) == pytest.approx(
+            PAPER.m3 * (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]), rel=1e-12)
+
+
+def det_on_the_diagonal(r):
+    """det M at θ1 = q3 = r (q2 does not enter)."""
+    return inertia_det(np.array([r, 0.0, r]), P)
+
+
+def test_det_along_theta1_equal_q3_changes_sign_exactly_three_times():
+    r = np.linspace(-1.0, 1.0, 20_001)
+    det = np.array([det_on_the_diagonal(v) for v in r])
+    assert np.all(det != 0.0)
+    changes = np.flatnonzero(np.sign(det[1:]) != np.sign(det[:-1]))
+    assert len(changes) == 3
+    roots = [brentq(det_on_the_diagonal, r[i], r[i + 1], xtol=1e-12) for i in changes]
+    np.testing.assert_allclose(roots, [-0.359, 0.021, 0.339], atol=1e-3)
+    assert det_on_the_diagonal(0.01) > 0.0  # the initial state's side (SPEC 2: q = 0.01)
+
+
+def test_forward_and_inverse_dynamics_are_one_model():
+    q, qd, qdd = regular_states(4)
+    rng = np.random.default_rng(4)
+    for qi, qdi, qddi in zip(q, qd, qdd):
+        f_ext = rng.uniform(-100.0, 100.0, 3)
+        tau = inverse_dynamics(qi, qdi, qddi, P) + f_ext
+        back, ok = forward_dynamics(qi, qdi, tau, f_ext, P)
+        assert ok
+        np.testing.assert_allclose(back, qddi, rtol=1e-9, atol=1e-9)
+        inertia, squares, cross, gravity = printed(qi)
+        sq, cr = velocity_products(qdi)
+        np.testing.assert_allclose(inertia @ qddi + squares @ sq + cross @ cr + gravity
+                                   + F(qdi, P), tau - f_ext, rtol=1e-11, atol=1e-9)
+
+
+def test_written_out_functions_equal_the_generic_ones():
+    """What the hot loop and the controller run (acceleration, rigid_body_torque) is the
+    printed model too."""
+    friction = dataclasses.replace(PAPER, friction=(1.5, 20.0, 4.0)).as_array()
+    q, qd, qdd = regular_states(5)
+    rng = np.random.default_rng(5)
+    for qi, qdi, qddi in zip(q, qd, qdd):
+        x = np.concatenate([qi, qdi])
+        tau, f_ext = rng.uniform(-500.0, 500.0, 3), rng.uniform(-100.0, 100.0, 3)
+        expected, ok = forward_dynamics(qi, qdi, tau, f_ext, friction)
+        *got, got_ok = acceleration(x, tau, f_ext, friction)
+        assert got_ok == ok is True
+        np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(rigid_body_torque(x, qddi, P),
+                                   inverse_dynamics(qi, qdi, qddi, P), rtol=1e-13, atol=1e-11)
+        assert rigid_body_torque(x, qddi, friction) == rigid_body_torque(x, qddi, P)
+
+
+# -- the guard, rule by rule -----------------------------------------------------------------
+
+def test_guard_fires_on_a_reciprocal_condition_number_below_1e_9():
+    """θ1 = 0, q3 = 1/(4·m2)·(1 + 1e-12): M11 ≈ −1e-12, so M is near-singular while det M is
+    not zero and has the sign the episode started with (the sign rule alone would pass)."""
+    x = np.array([0.0, 0.0, (1.0 + 1e-12) / (4.0 * PAPER.m2), 0.0, 0.0, 0.0])
+    _, rcond = solve3(M(x[:3], P), np.ones(3))
+    assert 0.0 < rcond < RCOND_SINGULAR
+    sign = inertia_det_sign(x, P)
+    assert sign != 0.0
+    *_, ok = acceleration(x, G(x[:3], P), ZERO, P)
+    assert not ok
+    before = x.copy()
+    assert advance(x, G(x[:3], P), 0.0, 1e-3, 1, P, NO_DISTURBANCE, np.zeros((6, 6)),
+                   sign) == SINGULAR_INERTIA
+    np.testing.assert_array_equal(x, before)
+
+
+def test_guard_fires_on_a_non_finite_solve_of_a_well_conditioned_m():
+    """Finite but huge commands: M is fine (rcond ≈ 0.05), the solve overflows."""
+    x = np.array([0.3, 0.1, 0.5, 0.2, 0.1, -0.3])
+    tau = np.array([1.7e308, 0.0, -1.7e308])
+    qdd, rcond = solve3(M(x[:3], P), tau)
+    assert rcond > 1e-2 and not np.all(np.isfinite(qdd))
+    before = x.copy()
+    assert advance(x, tau, 0.0, 1e-3, 1, P, NO_DISTURBANCE, np.zeros((6, 6)),
+                   inertia_det_sign(x, P)) == SINGULAR_INERTIA
+    np.testing.assert_array_equal(x, before)
+
+
+def rk4_stages(x, tau, h):
+    """The four RK4 stage states of one step, as advance forms them, each with its solve's
+    verdict and det M."""
+    def slope(state):
+        *qdd, ok = acceleration(state, tau, ZERO, P)
+        return np.concatenate([state[3:], qdd]), ok
+    stages, k = [x.copy()], None
+    for factor in (0.5, 0.5, 1.0):
+        k, _ = slope(stages[-1])
+        stages.append(x + factor * h * k)
+    return [(s, slope(s)[1], inertia_det(s, P)) for s in stages]
+
+
+def test_guard_fires_on_a_sign_change_between_two_stages_that_every_solve_passes():
+    """Just below the zero of det M at θ1 = q3 ≈ 0.021, moving across it at 1 m/s: every
+    stage's solve is well conditioned and finite, but the last stage is past the zero."""
+    root = brentq(det_on_the_diagonal, 0.0, 0.1, xtol=1e-14)
+    h = 1e-3
+    x = np.array([root - 0.4e-3, 0.0, root - 0.4e-3, 1.0, 0.0, 1.0])
+    tau = np.array(rigid_body_torque(x, ZERO, P))  # computed torque for q̈ = 0
+    stages = rk4_stages(x, tau, h)
+    assert all(ok for _, ok, _ in stages)
+    assert all(solve3(M(s[:3], P), np.ones(3))[1] >= RCOND_SINGULAR for s, _, _ in stages)
+    assert stages[0][2] > 0.0 and stages[-1][2] < 0.0
+    before = x.copy()
+    assert advance(x, tau, 0.0, h, 1, P, NO_DISTURBANCE, np.zeros((6, 6)),
+                   1.0) == SINGULAR_INERTIA
+    np.testing.assert_array_equal(x, before)
+    # The same step short of the zero runs.
+    short = np.array([root - 2e-3, 0.0, root - 2e-3, 1.0, 0.0, 1.0])
+    assert advance(short, np.array(rigid_body_torque(short, ZERO, P)), 0.0, h, 1, P,
+                   NO_DISTURBANCE, np.zeros((6, 6)), 1.0) == RUNNING
+
+
+def test_an_episode_ends_at_the_singularity_and_nothing_is_integrated_through_it():
+    """The Simulator under a computed-torque command (q̈3 = 20 m/s² on the printed model)
+    from the initial state: it stops at the period whose stages cross det M = 0, with the
+    state of that period's start (finite, on the start's side), and advances no more."""
+    config = SimConfig(plant=PAPER, period_ns=1_000_000, substeps=4, steps=2000)
+    sim = Simulator(config)
+    start_sign = inertia_det_sign(sim.x, P)
+    assert start_sign == 1.0
+    states = [sim.x.copy()]
+    while sim.step(rigid_body_torque(sim.x, np.array([0.0, 0.0, 20.0]), P)) != DIVERGED:
+        states.append(sim.x.copy())
+        assert sim.k < 2000, 'the singularity was never met'
+    assert sim.reason == 'singular_inertia'
+    assert 0.0 < sim.t < 0.1 and sim.stamp_ns == sim.k * 1_000_000
+    np.testing.assert_array_equal(sim.x, states[-1])
+    assert np.all(np.isfinite(sim.x)) and inertia_det_sign(sim.x, P) == start_sign
+    assert all(inertia_det_sign(s, P) == start_sign for s in states)
+    assert sim.step([0.0, 0.0, 0.0]) == DIVERGED and sim.k == len(states) - 1
+    sim.reset()
+    assert sim.advancing and sim.t == 0.0
