@@ -194,6 +194,17 @@ def _studies(args, names, ga, comparison):
                                max_generations=5 if args.quick else args.tradeoff_generations,
                                seed=args.seed, references=references)
         comparison.write_json(STUDY_TOPICS['tradeoff'], study)
+    _paper_model(names, ga, comparison)
+
+
+def _paper_model(names, ga, comparison):
+    """The report's section on the printed model (SPEC 1.2), from twin episodes."""
+    from cyl_arm_ga.comparison import controllers_for
+    from cyl_arm_ga.comparison import paper_model_study
+    _print('printed model (SPEC 1.2): where each controller meets its singularity (twin)')
+    study = paper_model_study([get_scenario(n) for n in names],
+                              {n: controllers_for(n, ga) for n in names})
+    comparison.write_json(STUDY_TOPICS['paper_model'], study)
 
 
 def _print(text):

@@ -189,6 +189,41 @@ def ga_controller(config, source):
     return Controller(GA_CONTROLLER, config, source)
 
 
+def paper_model_study(scenarios, controllers):
+    """Model `paper` (SPEC 1.2) on the twin: where each controller's episode meets the
+    printed M's singularity (`controllers`: scenario name -> Controllers), det M along the
+    paper's reference θ1d = q2d = q3d at the samples t_k, and its zeros on θ1 = q3 ∈ [−1, 1]."""
+    import numpy as np
+
+    from cyl_arm_sim.integrator import step_time
+    from cyl_arm_sim.model import inertia_det
+    from cyl_arm_sim.model import PlantParams
+    from cyl_arm_smc.reference import paper_reference
+    from cyl_arm_smc.reference import reference_samples
+    p = PlantParams(model='paper').as_array()
+    diagonal = np.linspace(-1.0, 1.0, 200_001)
+    det = np.array([inertia_det(np.array([r, 0.0, r]), p) for r in diagonal])
+    study = {'diagonal_zeros': diagonal[1:][np.sign(det[1:]) != np.sign(det[:-1])],
+             'scenarios': {}}
+    for scenario in scenarios:
+        paper = scenario.with_model('paper')
+        t = np.array([step_time(k, paper.period_ns) for k in range(paper.steps)])
+        det = np.array([inertia_det(q, p) for q in reference_samples(t, paper_reference())])
+        entry = {'det_at_start': inertia_det(np.array(paper.initial_state), p),
+                 'det_min': det.min(), 'det_max': det.max(),
+                 'reference_sign_changes': t[1:][np.sign(det[1:]) != np.sign(det[:-1])],
+                 'controllers': {}}
+        for c in controllers[scenario.name]:
+            episode = Twin(paper, law=c.config.law, boundary_layer=c.config.boundary_layer,
+                           phi_s=c.config.phi_s, phi_r=c.config.phi_r).episode(c.config.genes)
+            entry['controllers'][c.name] = {
+                'diverged': episode.diverged, 'reason': episode.reason,
+                'diverged_at': episode.diverged_at, 'steps': episode.steps,
+                'position': episode.traces[-1, 4] if episode.steps else paper.initial_state[:3]}
+        study['scenarios'][scenario.name] = entry
+    return study
+
+
 def relative(path, start):
     try:
         return os.path.relpath(path, start)

@@ -10,6 +10,7 @@ std_msgs/String JSON messages:
                           the live metrics and the ROS-vs-twin check
     /compare/ga_history   one per GA run: its per-generation rows and result
     /compare/robustness, /compare/tradeoff   the twin studies' results
+    /compare/paper_model  the printed model's singularity (twin, comparison.paper_model_study)
 
 An episode is found again from its marker: the worker's joint_states stream is cut where a
 state stamped t = 0 starts an episode (a reset), and the segment that starts closest to the
@@ -40,7 +41,8 @@ from cyl_arm_smc.reference import reference_samples
 RUN_TOPIC = '/compare/run'
 EPISODE_TOPIC = '/compare/episode'
 GA_TOPIC = '/compare/ga_history'
-STUDY_TOPICS = {'robustness': '/compare/robustness', 'tradeoff': '/compare/tradeoff'}
+STUDY_TOPICS = {'robustness': '/compare/robustness', 'tradeoff': '/compare/tradeoff',
+                'paper_model': '/compare/paper_model'}
 DIAGNOSTIC_TOPICS = {'reference': 'smc/reference', 'error': 'smc/tracking_error',
                      'surface': 'smc/sliding_surface'}
 # Two subscriptions of one process receive an episode's first state this close together.

@@ -3,6 +3,7 @@
     evaluate --scenario paper --preset table2
     evaluate --scenario 1khz --gains 20,1,20,1,20,1,50,50,50 --backend ros
     evaluate --params-file runs/<run>/best_gains.yaml --repeat 5
+    evaluate --model paper --preset table2         the printed model (SPEC 1.2): diverges
 
 `--repeat N` runs the episode N times and reports the median compute time as wall_time_s.
 Bad arguments exit with code 2 and a message naming the problem.
@@ -18,6 +19,7 @@ import time
 import yaml
 
 from cyl_arm_ga.twin import Twin
+from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import ControllerConfig
@@ -40,6 +42,9 @@ def build_parser():
                         help='nine comma-separated gains')
     source.add_argument('--params-file', metavar='FILE',
                         help='a ROS parameter file such as a run\'s best_gains.yaml')
+    parser.add_argument('--model', choices=MODELS,
+                        help="the plant's and the controller's nominal model (default: the "
+                        "scenario's, lagrange); paper: the printed matrices of SPEC 1.2")
     parser.add_argument('--law', choices=('smc', 'fuzzy_smc'), help='override the law')
     parser.add_argument('--boundary-layer', type=float, help='override the boundary layer φ')
     parser.add_argument('--backend', choices=('twin', 'ros'), default='twin')
@@ -134,7 +139,7 @@ def main(argv=None):
     if args.repeat < 1:
         parser.error(f'--repeat must be >= 1, got {args.repeat}')
     try:
-        scenario = get_scenario(args.scenario)
+        scenario = get_scenario(args.scenario).with_model(args.model)
     except ValueError as error:
         parser.error(f'--scenario: {error}')
     if args.namespace is not None and not args.namespace.startswith('/'):
@@ -150,7 +155,7 @@ def main(argv=None):
             print(f'evaluate: {error}', file=sys.stderr)
             return 1
     report = {
-        'scenario': scenario.name, 'law': config.law,
+        'scenario': scenario.name, 'model': scenario.model, 'law': config.law,
         'boundary_layer': config.boundary_layer,
         'gains': dict(zip(GENE_NAMES, config.genes)), 'backend': args.backend,
         **episode.metrics, 'fitness': episode.fitness, 'diverged': episode.diverged,

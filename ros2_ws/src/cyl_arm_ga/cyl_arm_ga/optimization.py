@@ -27,7 +27,7 @@ from cyl_arm_smc.presets import load_preset
 
 VERIFY_TOLERANCE = 1e-9
 HEADER_EVERY = 30  # generations, as MATLAB's iterative display
-SETTINGS_OF_THE_RUN = ('scenario', 'law', 'boundary_layer', 'seed', 'evaluation')
+SETTINGS_OF_THE_RUN = ('scenario', 'model', 'law', 'boundary_layer', 'seed', 'evaluation')
 
 
 class VerificationError(Exception):
@@ -49,6 +49,7 @@ class OptimizationRun:
         if resume:
             checkpoint = self.directory.read_checkpoint()
             stored = checkpoint['settings']
+            stored.setdefault('model', '')  # a checkpoint from before the model setting
             changed = [k for k in SETTINGS_OF_THE_RUN if stored.get(k) != settings.get(k)]
             if changed:
                 node.get_logger().warning(
@@ -62,7 +63,7 @@ class OptimizationRun:
             self.elapsed_before = 0.0
             self.verified = []
         self.settings = settings
-        self.scenario = get_scenario(settings['scenario'])
+        self.scenario = get_scenario(settings['scenario']).with_model(settings['model'])
         self.twin = Twin(self.scenario, law=settings['law'],
                          boundary_layer=settings['boundary_layer'])
         self.pool = None
@@ -210,9 +211,12 @@ class OptimizationRun:
         twin = self.twin.episode(config.genes)
         check = {'gains': genes_dict(config.genes), 'ros_fitness': ros.fitness,
                  'twin_fitness': twin.fitness, 'max_relative_difference': 0.0}
-        if ros.diverged != twin.diverged:
-            raise VerificationError(f'over ROS diverged={ros.diverged}, on the twin '
-                                    f'diverged={twin.diverged} for {check["gains"]}')
+        if (ros.diverged, ros.reason, ros.diverged_at) != (twin.diverged, twin.reason,
+                                                           twin.diverged_at):
+            raise VerificationError(
+                f'over ROS diverged={ros.diverged} ({ros.reason} at {ros.diverged_at}), on '
+                f'the twin diverged={twin.diverged} ({twin.reason} at {twin.diverged_at}) '
+                f'for {check["gains"]}')
         if not ros.diverged:
             differences = {m: relative_difference(ros.metrics[m], twin.metrics[m])
                            for m in METRICS}
@@ -260,6 +264,7 @@ class OptimizationRun:
             'message': f'ga stopped because {ga.message}.',
             'wall_time_s': wall,
             'scenario': self.scenario.name,
+            'model': self.scenario.model,
             'seed': s['seed'],
             'evaluation': s['evaluation'],
             'backend': s['evaluation'],

@@ -32,6 +32,7 @@ from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.ros_evaluation import NoWorkers
 from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import GENE_NAMES
 
@@ -56,6 +57,8 @@ class OptimizerNode(Node):
         declare = self.declare_parameter
         for name, default, description in (
                 ('scenario', 'paper', 'Scenario of every episode (config/scenarios.yaml)'),
+                ('model', '', "Plant and nominal model: 'lagrange' or 'paper' (the printed "
+                 "matrices, SPEC 1.2); '' = the scenario's"),
                 ('law', 'smc', "Control law tuned: 'smc' or 'fuzzy_smc'"),
                 ('boundary_layer', 0.0, 'Boundary layer φ of smc (0: sign)'),
                 ('population_size', d.population_size, 'Individuals per generation'),
@@ -128,6 +131,7 @@ def validate_settings(s, namespace='/'):
             raise SettingsError(f'parameter {name}: {message}, got {s[name]!r}')
     scenarios = load_scenarios()
     need(s['scenario'] in scenarios, 'scenario', f'one of {", ".join(sorted(scenarios))}')
+    need(s['model'] in ('', *MODELS), 'model', f"'' (the scenario's) or one of {MODELS}")
     need(s['law'] in ('smc', 'fuzzy_smc'), 'law', "'smc' or 'fuzzy_smc'")
     need(math.isfinite(s['boundary_layer']) and s['boundary_layer'] >= 0, 'boundary_layer',
          'finite and >= 0')

@@ -181,6 +181,34 @@ def _tradeoff_lines(study):
     return lines
 
 
+def _paper_model_lines(study):
+    """The printed model of SPEC 1.2: where each episode meets its singular M."""
+    zeros = ', '.join(f'{r:.3f}' for r in study['diagonal_zeros'])
+    lines = ['## The printed model (`paper`, SPEC 1.2)', '',
+             'The same controllers on the matrices of the paper\'s Section 5 as printed (plant '
+             'and nominal model), twin episodes (`evaluate --model paper` gives the same over '
+             'ROS). That M is not symmetric and is indefinite: det M = m3·(M11·M33 − M13·M31) '
+             f'changes sign on θ1 = q3 ∈ [−1, 1] at {zeros}. The simulator ends an episode at '
+             'the control period in which an RK4 stage meets a singular M (rcond < 1e-9, a '
+             'non-finite solve, or det M of the other sign than at the start).', '',
+             '| scenario | controller | status | q = (θ1, q2, q3) at the last sample |',
+             '|---|---|---|---|']
+    for name, entry in study['scenarios'].items():
+        for controller, e in entry['controllers'].items():
+            status = (f'**diverged** ({e["reason"]} at t = {e["diverged_at"]:g} s)'
+                      if e['diverged'] else 'ok (runs to T)')
+            position = ', '.join(f'{v:.4f}' for v in e['position'])
+            lines.append(f'| {name} | {controller} | {status} | ({position}) |')
+    lines += ['', 'det M along the reference θ1d = q2d = q3d = sin(2πt + π/2), at the samples:',
+              '', '| scenario | det M at q(0) | min | max | changes sign at t [s] |',
+              '|---|---:|---:|---:|---|']
+    for name, entry in study['scenarios'].items():
+        changes = ', '.join(f'{t:.4f}' for t in entry['reference_sign_changes']) or 'never'
+        lines.append(f'| {name} | {entry["det_at_start"]:.4g} | {entry["det_min"]:.4g} | '
+                     f'{entry["det_max"]:.4g} | {changes} |')
+    return lines + ['']
+
+
 def _image(path, directory, caption):
     return [f'![{caption}]({os.path.relpath(path, directory)})', '', f'*{caption}*', '']
 
@@ -284,6 +312,8 @@ def write_report(comparison, directory, command, redrawn=False):
                   *_tradeoff_lines(tradeoff), '',
                   *_image(path, directory, 'ISE against chattering of the GA\'s best for each '
                           'weight, with the presets for reference')]
+    if comparison.studies.get('paper_model'):
+        lines += _paper_model_lines(comparison.studies['paper_model'])
     lines += ['## Reproduce', '',
               f'- `{run.get("command", "ros2 run cyl_arm_ga compare")}`',
               f'- Redraw from the bag: `ros2 run cyl_arm_ga compare --from-bags '

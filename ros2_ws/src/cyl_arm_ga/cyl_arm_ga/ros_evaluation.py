@@ -40,8 +40,8 @@ class WorkerPool:
             self._add(namespace)
 
     def _add(self, namespace):
-        worker = Worker(namespace, self.scenario.name, self.log_dir).start() \
-            if self.spawn else None
+        worker = Worker(namespace, self.scenario.name, self.log_dir,
+                        model=self.scenario.model).start() if self.spawn else None
         self.workers[namespace] = worker
         self.runners[namespace] = RosEpisodeRunner(
             self.node, namespace, self.scenario, stall_timeout=self.stall_timeout)

@@ -21,12 +21,15 @@ def executable(package, name):
 
 
 class Worker:
-    """One sim + smc pair under `namespace`, in lockstep mode, for `scenario`."""
+    """One sim + smc pair under `namespace`, in lockstep mode, for `scenario`; `model` sets
+    the plant's model and the controller's nominal one (None: the scenario's and the
+    smc's defaults)."""
 
-    def __init__(self, namespace, scenario, log_dir=None):
+    def __init__(self, namespace, scenario, log_dir=None, model=None):
         self.namespace = namespace
         self.scenario = scenario
         self.log_dir = log_dir
+        self.model = model
         self.processes = {}
 
     def start(self):
@@ -38,6 +41,9 @@ class Worker:
             'smc': [executable('cyl_arm_smc', 'smc'), '--ros-args', *remap,
                     '-p', 'publish_diagnostics:=false'],
         }
+        if self.model:
+            commands['sim'] += ['-p', f'model:={self.model}']
+            commands['smc'] += ['-p', f'nominal.model:={self.model}']
         for name, command in commands.items():
             log = subprocess.DEVNULL
             if self.log_dir:

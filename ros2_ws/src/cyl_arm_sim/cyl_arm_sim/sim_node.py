@@ -117,7 +117,9 @@ class SimNode(Node):
         disturbance = scenario.disturbances[0] if scenario.disturbances else {}
         declare = self.declare_parameter
         declare('model', plant.model, ParameterDescriptor(
-            description="Dynamic model: 'lagrange' (SPEC 1.1)"))
+            description="Dynamic model: 'lagrange' (SPEC 1.1) or 'paper' (the printed "
+            "matrices, SPEC 1.2: an episode that meets their singularity ends as diverged, "
+            "singular_inertia)"))
         for name, unit in (('m1', 'kg'), ('m2', 'kg'), ('m3', 'kg'), ('I1', 'kg·m²')):
             declare(name, getattr(plant, name), ParameterDescriptor(
                 description=f'Plant {name} ({unit})', floating_point_range=_range(1e-9, 1e6)))

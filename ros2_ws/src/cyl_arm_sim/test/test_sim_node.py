@@ -34,6 +34,8 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from cyl_arm_sim.integrator import disturbance_row
+from cyl_arm_sim.model import PlantParams
+from cyl_arm_sim.model import rigid_body_torque
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
@@ -458,7 +460,7 @@ def one_step_is_the_cores(probe, wait_until):
 
 
 @pytest.mark.parametrize('name, value', [
-    ('model', 'paper'),
+    ('model', 'rrr'),
     ('substeps', 0),
     ('control_period', math.nan),
     ('disturbance.shape', 'bogus'),
@@ -539,6 +541,35 @@ def test_divergence_stops_the_episode_with_state_bound_until_a_reset(episode, wa
     one_step_is_the_cores(probe, wait_until)
 
 
+def test_on_the_paper_model_sim_status_says_diverged_singular_inertia_at_t(
+        processes, probe, tmp_path, wait_until):
+    """`model:=paper` (SPEC 1.2), answered with the computed torque of q̈3 = 20 m/s² on the
+    printed model: the episode stops at the period that meets det M = 0, where the core
+    Simulator does, and sim/status says so."""
+    paper = PlantParams(model='paper')
+    p = paper.as_array()
+
+    def computed_torque(state):
+        x = np.array([*state.position, *state.velocity])
+        return list(rigid_body_torque(x, np.array([0.0, 0.0, 20.0]), p))
+    lockstep(processes, probe, tmp_path, wait_until, 'scenario:=1khz', 'duration:=0.2',
+             'model:=paper', respond=computed_torque)
+    assert wait_until(lambda: probe.status()['status'] == 'diverged', REPLY_TIMEOUT), \
+        probe.status()
+    scenario = get_scenario('1khz')
+    core = Simulator(SimConfig(plant=paper, period_ns=scenario.period_ns,
+                               substeps=scenario.substeps, steps=200))
+    while core.step(rigid_body_torque(core.x, np.array([0.0, 0.0, 20.0]), p)) != 'diverged':
+        pass
+    status = probe.status()
+    assert (status['reason'], status['time'], status['step']) == (
+        'singular_inertia', repr(core.t), str(core.k))
+    assert probe.statuses[-1].message == f'diverged: singular_inertia at t = {core.t:g} s'
+    assert probe.statuses[-1].level == DiagnosticStatus.ERROR
+    assert len(probe.states) == core.k + 1
+    assert_bitwise_equal([*probe.states[-1].position, *probe.states[-1].velocity], core.x)
+
+
 # -- invalid start arguments -------------------------------------------------------------------
 def test_invalid_start_parameters_exit_non_zero_with_a_clear_message(processes, tmp_path):
     bad_file = tmp_path / 'bad.yaml'
@@ -546,7 +577,7 @@ def test_invalid_start_parameters_exit_non_zero_with_a_clear_message(processes, 
     broken_file = tmp_path / 'broken.yaml'
     broken_file.write_text('/**: [ros__parameters: {\n')
     cases = {
-        'model': ['-p', 'model:=paper'],
+        'model': ['-p', 'model:=rrr'],
         'substeps': ['-p', 'substeps:=0'],
         'control_period': ['-p', 'control_period:=.nan'],
         'initial_state': ['-p', 'initial_state:=[1.0,2.0]'],

@@ -28,6 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
+from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.spin import run_node
 from cyl_arm_smc.laws import control
@@ -75,7 +76,11 @@ class Controller:
             joints.append(Sine(*(field[name][i] for name in
                                  ('amplitude', 'frequency', 'phase', 'offset'))))
         self.reference = reference_table(joints)
-        nominal = PlantParams(*(float(values[f'nominal.{name}']) for name in NOMINAL))
+        model = values['nominal.model']
+        if model not in MODELS:
+            raise ValueError(f'nominal.model must be one of {MODELS}, got {model!r}')
+        nominal = PlantParams(*(float(values[f'nominal.{name}']) for name in NOMINAL),
+                              model=model)
         self.nominal = nominal.as_array()
         self.publish_diagnostics = bool(values['publish_diagnostics'])
         self.genes = self.config.gene_array()
@@ -136,6 +141,9 @@ class SmcNode(Node):
         for name in NOMINAL:
             declare(f'nominal.{name}', getattr(nominal, name), ParameterDescriptor(
                 description=f'Controller nominal model {name}'))
+        declare('nominal.model', nominal.model, ParameterDescriptor(
+            description="Controller nominal model: 'lagrange' (SPEC 1.1) or 'paper' (the "
+            "printed matrices, SPEC 1.2; the plant's when the sim runs model 'paper')"))
         declare('publish_diagnostics', True, ParameterDescriptor(
             description='Publish smc/reference, smc/tracking_error, smc/sliding_surface'))
 

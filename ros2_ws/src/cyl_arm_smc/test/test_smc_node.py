@@ -35,6 +35,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -499,6 +500,43 @@ def test_the_sim_then_a_late_smc_then_the_ros_episode_runner(
         node.destroy_node()
 
 
+def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin_does(
+        processes, ros_context, wait_until):
+    """sim `model:=paper`, smc `nominal.model:=paper` (the printed model on both sides, SPEC
+    1.2), conventional_smc at 1 kHz: the episode ends as diverged, singular_inertia, at the
+    twin's time, its states and efforts up to there the twin's bit for bit."""
+    namespace = '/smc_test_paper_model'
+    scenario = short('1khz', 0.4).with_model('paper')
+    twin = Twin(scenario).episode(CONVENTIONAL.genes)
+    assert twin.diverged and twin.reason == 'singular_inertia' and 0 < twin.steps < 400
+    started = [processes.start(command, stdin=subprocess.DEVNULL) for command in (
+        sim_command(namespace, 'scenario:=1khz', 'mode:=lockstep', 'duration:=0.4',
+                    'autostart:=false', 'model:=paper'),
+        smc_command(namespace, 'conventional_smc', relayed=False) + [
+            '-p', 'nominal.model:=paper'])]
+    node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    runner = RosEpisodeRunner(node, namespace, scenario)
+    try:
+        def spun():
+            assert all(p.poll() is None for p in started), 'the sim or smc exited'
+            executor.spin_once(timeout_sec=0.05)
+            return runner.services_ready()
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), 'no sim/reset or smc parameters'
+        episode = runner.run(CONVENTIONAL, executor)
+    finally:
+        runner.close()
+        executor.shutdown()
+        node.destroy_node()
+    assert episode.diverged and episode.reason == 'singular_inertia'
+    assert episode.diverged_at == twin.diverged_at and episode.steps == twin.steps
+    states = [deserialize_message(raw, JointState) for _, raw in episode.samples]
+    assert len(states) == twin.steps + 1  # the state the failing period started from is last
+    assert_bitwise_equal([m.position for m in states[:-1]], twin.traces[:, 4])
+    assert_bitwise_equal([m.effort for m in states[1:]], twin.traces[:, 0])
+
+
 # -- parameters at runtime (shared pair) ------------------------------------------------------
 def test_a_gain_set_while_running_applies_at_the_next_step(loop, wait_until):
     loop.run_to(10, wait_until)  # command 10 is computed with the preset, and held
@@ -538,6 +576,7 @@ REFUSED = [
     ('c1', math.inf, 'c1'),
     ('law', 'bogus', 'law'),
     ('boundary_layer', -0.1, 'boundary_layer'),
+    ('nominal.model', 'rrr', 'nominal.model'),
     ('fuzzy.phi_s', 0.0, 'fuzzy.phi_s'),
     # rclpy checks the type against the declared one before the node's callback, and its
     # reason does not name the parameter (set_parameters answers per parameter, in order)

@@ -1,0 +1,82 @@
+"""The printed model's singular inertia met for real, over ROS and on the twin (issues 9, 16).
+
+Model `paper` (SPEC 1.2) is singular on the paper's own reference: every episode on it ends as
+diverged with the reason `singular_inertia`. Shown with the executables as a user runs them:
+`evaluate --model paper` reports the same divergence time over ROS as on the twin, and the
+optimizer over ROS on that plant gives every such episode the divergence fitness, logs it,
+keeps its workers and goes on to the twin's result.
+"""
+
+import json
+import re
+import subprocess
+
+from cyl_arm_ga.workers import executable
+
+
+RUN_TIMEOUT = 300.0  # s: seconds alone, minutes on a loaded machine
+DIVERGENCE_KEYS = ('diverged', 'reason', 'diverged_at', 'steps')
+
+
+def evaluate(*arguments):
+    completed = subprocess.run([executable('cyl_arm_ga', 'evaluate'), *arguments],
+                               capture_output=True, text=True, timeout=RUN_TIMEOUT,
+                               stdin=subprocess.DEVNULL)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    return json.loads(completed.stdout)
+
+
+def test_evaluate_on_the_printed_model_diverges_at_the_same_time_over_ros_and_on_the_twin():
+    for preset in ('conventional_smc', 'table2'):
+        arguments = ('--scenario', 'paper', '--model', 'paper', '--preset', preset)
+        twin = evaluate(*arguments, '--backend', 'twin')
+        ros = evaluate(*arguments, '--backend', 'ros')  # one after the other: one namespace
+        for report in (twin, ros):
+            assert report['model'] == 'paper' and report['fitness'] == 1e6, report
+            assert report['diverged'] is True and report['reason'] == 'singular_inertia'
+            assert 0.0 < report['diverged_at'] < 2.0
+        assert {k: ros[k] for k in DIVERGENCE_KEYS} == {k: twin[k] for k in DIVERGENCE_KEYS}
+    # the same presets on the default model run the whole episode
+    assert evaluate('--scenario', '1khz_quick', '--preset', 'conventional_smc')['diverged'] \
+        is False
+
+
+def optimizer(output_dir, namespace, *parameters):
+    command = [executable('cyl_arm_ga', 'optimizer'), '--ros-args', '-p',
+               f'output_dir:={output_dir}']
+    if namespace:
+        command += ['-r', f'__ns:={namespace}']
+    for parameter in parameters:
+        command += ['-p', parameter]
+    return subprocess.run(command, capture_output=True, text=True, timeout=RUN_TIMEOUT,
+                          stdin=subprocess.DEVNULL)
+
+
+def test_singular_episodes_over_ros_cost_the_penalty_and_the_ga_goes_on(tmp_path):
+    """A small GA over ROS on the printed model: every individual's episode meets the singular
+    M, each gets fitness 1e6 and a log line naming singular_inertia and its time, no worker
+    is replaced, the GA runs all its generations, and the result is the twin run's."""
+    settings = ('scenario:=1khz_quick', 'model:=paper', 'population_size:=4',
+                'max_generations:=2', 'seed:=3', 'record:=none')
+    twin = optimizer(tmp_path / 'twin', None, *settings, 'verify:=none')
+    assert twin.returncode == 0, twin.stderr
+    namespace = '/singular_plant'
+    over_ros = optimizer(tmp_path / 'ros', namespace, *settings, 'evaluation:=ros',
+                         'workers:=2', 'verify:=final')
+    assert over_ros.returncode == 0, over_ros.stdout + over_ros.stderr
+    result = json.loads((tmp_path / 'ros' / 'result.json').read_text())
+    expected = json.loads((tmp_path / 'twin' / 'result.json').read_text())
+    for key in ('best_fitness', 'best_genes', 'generations', 'evaluations', 'stop_reason'):
+        assert result[key] == expected[key], key
+    assert result['model'] == 'paper' and result['best_fitness'] == 1e6
+    assert result['generations'] == 2 and result['worker_replacements'] == 0
+    history = (tmp_path / 'ros' / 'history.csv').read_text().splitlines()
+    assert len(history) == 4  # header, generations 0, 1 and 2: the GA went on
+    diverged = re.findall(rf'episode diverged on {namespace}/w[12] \((\w+) at t = (\S+) s\): '
+                          r'fitness 1e\+06, c1=', over_ros.stderr)
+    assert len(diverged) == result['evaluations']  # every episode met the singularity
+    assert len(diverged) == twin.stderr.count('episode diverged on the twin: fitness 1e+06')
+    assert all(reason == 'singular_inertia' and 0.0 <= float(t) < 0.25
+               for reason, t in diverged)
+    # the final check re-ran the best over ROS: same reason and time as on the twin
+    assert result['verification'][-1]['ros_fitness'] == 1e6
