@@ -15,11 +15,14 @@ Disturbances are rows of a (n, 6) array [joint, shape, magnitude, start, duratio
 
 import math
 
+import numba
 import numpy as np
 
-from cyl_arm_sim.model import acceleration
-from cyl_arm_sim.model import inertia_det
 from cyl_arm_sim.model import jit
+from cyl_arm_sim.model import lagrange_acceleration
+from cyl_arm_sim.model import MODEL
+from cyl_arm_sim.model import PAPER
+from cyl_arm_sim.model import printed_acceleration
 
 
 # Episode status codes (shared with the twin and the nodes).
@@ -81,13 +84,20 @@ def external_force(t, disturbances):
 
 
 @jit
-def _derivative(x, tau, t, p, disturbances, k, row, det_sign):
+def _derivative(x, tau, t, p, disturbances, k, row, det_sign, printed):
     """k[row] = [q̇, q̈] at (t, x); False where M is singular, q̈ is not finite, or det M has
     left the sign `det_sign` of the episode's start."""
-    a0, a1, a2, ok = acceleration(x, tau, external_force(t, disturbances), p)
+    numba.literally(printed)
+    f_ext = external_force(t, disturbances)
+    if printed:
+        a0, a1, a2, det, ok = printed_acceleration(x, tau, f_ext, p)
+        ok &= det * det_sign > 0.0
+    else:
+        # det M = (I1 + m3·q3²)·(m2 + m3)·m3 > 0 for every valid plant: its sign cannot change.
+        a0, a1, a2, _, ok = lagrange_acceleration(x, tau, f_ext, p)
     k[row, 0], k[row, 1], k[row, 2] = x[3], x[4], x[5]
     k[row, 3], k[row, 4], k[row, 5] = a0, a1, a2
-    return ok and inertia_det(x, p) * det_sign > 0.0
+    return ok
 
 
 @jit
@@ -104,19 +114,33 @@ def advance(x, tau, t0, dt, substeps, p, disturbances, work, det_sign):
     slopes, row 4 the stage state, row 5 x at t0 (restored on failure: nothing is integrated
     through a singular M). `det_sign` is the sign of det M at the episode's start.
     """
+    # The model is chosen here, once per period, as a compile-time constant: a branch on the
+    # model inside the stage function made the `lagrange` hot loop about twice as slow.
+    if p[MODEL] == PAPER:
+        return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, True)
+    return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, False)
+
+
+@jit
+def _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, printed):
+    """advance, compiled once for each model (`printed` is a literal)."""
+    numba.literally(printed)
     stage = work[4]
     for i in range(6):
         work[5, i] = x[i]
     h = dt / substeps
     for j in range(substeps):
         t = t0 + j * h
-        ok = _derivative(x, tau, t, p, disturbances, work, 0, det_sign)
+        ok = _derivative(x, tau, t, p, disturbances, work, 0, det_sign, printed)
         _stage(x, work, 0, 0.5 * h, work)
-        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 1, det_sign)
+        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 1, det_sign,
+                          printed)
         _stage(x, work, 1, 0.5 * h, work)
-        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 2, det_sign)
+        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 2, det_sign,
+                          printed)
         _stage(x, work, 2, h, work)
-        ok &= _derivative(stage, tau, t + h, p, disturbances, work, 3, det_sign)
+        ok &= _derivative(stage, tau, t + h, p, disturbances, work, 3, det_sign,
+                          printed)
         if not ok:
             for i in range(6):
                 x[i] = work[5, i]

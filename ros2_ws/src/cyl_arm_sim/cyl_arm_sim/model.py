@@ -25,8 +25,9 @@ integrator's guard (rcond, finite solve, the sign of det M) ends such episodes.
 
 The functions are numba-compiled and take the parameters packed as a float array
 (`PlantParams.as_array()`, the last entry the model's code), so that the simulator node, the
-controller's nominal model and the in-process twin run the very same machine code; each
-function branches on the code, and the `lagrange` arithmetic is the same either way.
+controller's nominal model and the in-process twin run the very same machine code. The
+functions branch on the code (the integrator picks `lagrange_acceleration` or
+`printed_acceleration` once per control period); the `lagrange` arithmetic is unchanged.
 """
 
 from dataclasses import dataclass
@@ -96,14 +97,15 @@ def _printed_inertia(theta1, q3, p):
 
 
 @jit
-def _printed_velocity_terms(q, qd, p):
+def _printed_velocity_terms(theta1, q3, theta1_dot, q3_dot, p):
     """Rows 1 and 3 of V·[θ̇1², q̇2², q̇3²] + X·[θ̇1q̇2, θ̇1q̇3, q̇2q̇3] (row 2 is zero)."""
-    s, c = math.sin(q[0]), math.cos(q[0])
+    s, c = math.sin(theta1), math.cos(theta1)
     m1, m2 = p[M1], p[M2]
-    v11 = (m1 * s - m2 * c) * q[2]
+    v11 = (m1 * s - m2 * c) * q3
     x12 = -(m1 + m2) * s * c
-    row0 = v11 * qd[0] * qd[0] + (-m1 * c + m2 * s) * qd[2] * qd[2] + x12 * q[2] * qd[0] * qd[2]
-    row2 = 2.0 * v11 * qd[0] * qd[0] + x12 * qd[0] * qd[2]
+    row0 = (v11 * theta1_dot * theta1_dot + (-m1 * c + m2 * s) * q3_dot * q3_dot
+            + x12 * q3 * theta1_dot * q3_dot)
+    row2 = 2.0 * v11 * theta1_dot * theta1_dot + x12 * theta1_dot * q3_dot
     return row0, row2
 
 
@@ -184,7 +186,7 @@ def C(q, qd, p):
 def coriolis_vector(q, qd, p):
     """C(q, q̇) q̇, written out (what the integrator and the controller use)."""
     if p[MODEL] == PAPER:
-        row0, row2 = _printed_velocity_terms(q, qd, p)
+        row0, row2 = _printed_velocity_terms(q[0], q[2], qd[0], qd[2], p)
         return np.array([row0, 0.0, row2])
     m3q3 = p[M3] * q[2]
     return np.array([2.0 * m3q3 * qd[2] * qd[0], 0.0, -m3q3 * qd[0] * qd[0]])
@@ -270,30 +272,44 @@ def inverse_dynamics(q, qd, qdd, p):
 
 
 @jit
-def _printed_acceleration(x, tau, f_ext, p):
-    """forward_dynamics of `paper` at the state x = [q, q̇]: the guarded solve of solve3."""
-    q, qd = x[:3], x[3:]
-    inertia = M(q, p)
-    row0, row2 = _printed_velocity_terms(q, qd, p)
-    rhs = np.empty(3)
-    rhs[0] = tau[0] - f_ext[0] - row0 - p[FV1] * qd[0]
-    rhs[1] = tau[1] - f_ext[1] - p[FV2] * qd[1] - (p[M2] + p[M3]) * p[GRAVITY]
-    rhs[2] = tau[2] - f_ext[2] - row2 - p[FV3] * qd[2]
-    qdd, rcond = solve3(inertia, rhs)
-    ok = rcond >= RCOND_SINGULAR and math.isfinite(qdd[0] + qdd[1] + qdd[2])
-    return qdd[0], qdd[1], qdd[2], ok
+def printed_acceleration(x, tau, f_ext, p):
+    """forward_dynamics of `paper` at the state x = [q, q̇], written out for the hot loop
+    (nothing allocated). Returns (q̈1, q̈2, q̈3, det M, ok).
+
+    The printed M is [[a, 0, b], [0, m3, 0], [d, 0, e]]:
+    its adjugate is [[m3·e, 0, −m3·b], [0, ae − bd, 0], [−m3·d, 0, m3·a]], which gives solve3's
+    reciprocal 1-norm condition number in closed form, and the solve is q̈2 = r2/m3 and a 2×2
+    elimination with partial pivoting."""
+    a, b, d, e = _printed_inertia(x[0], x[2], p)
+    m = p[M3]
+    row0, row2 = _printed_velocity_terms(x[0], x[2], x[3], x[5], p)
+    r0 = tau[0] - f_ext[0] - row0 - p[FV1] * x[3]
+    r1 = tau[1] - f_ext[1] - p[FV2] * x[4] - (p[M2] + p[M3]) * p[GRAVITY]
+    r2 = tau[2] - f_ext[2] - row2 - p[FV3] * x[5]
+    block = a * e - b * d
+    norm_a = max(abs(a) + abs(d), m, abs(b) + abs(e))
+    norm_adj = max(m * (abs(e) + abs(d)), abs(block), m * (abs(b) + abs(a)))
+    denominator = norm_a * norm_adj
+    det = m * block
+    rcond = abs(det) / denominator if denominator > 0.0 else 0.0
+    if not (rcond >= RCOND_SINGULAR):
+        return 0.0, 0.0, 0.0, det, False
+    if abs(d) > abs(a):
+        a, b, r0, d, e, r2 = d, e, r2, a, b, r0
+    factor = d / a
+    a2 = (r2 - factor * r0) / (e - factor * b)
+    a0 = (r0 - b * a2) / a
+    a1 = r1 / m
+    return a0, a1, a2, det, math.isfinite(a0 + a1 + a2)
 
 
 @jit
-def acceleration(x, tau, f_ext, p):
-    """forward_dynamics at the state x = [q, q̇]; `lagrange` written out for the hot loop
-    (no temporaries, no array views).
+def lagrange_acceleration(x, tau, f_ext, p):
+    """forward_dynamics of `lagrange` at the state x = [q, q̇], written out for the hot loop
+    (no temporaries, no array views). Returns (q̈1, q̈2, q̈3, det M, ok).
 
-    The `lagrange` M is diagonal, so its reciprocal condition number is min(M_ii) / max(M_ii).
-    Returns (q̈1, q̈2, q̈3, ok).
+    M is diagonal, so its reciprocal condition number is min(M_ii) / max(M_ii).
     """
-    if p[MODEL] == PAPER:
-        return _printed_acceleration(x, tau, f_ext, p)
     m3q3 = p[M3] * x[2]
     m11 = p[I1] + m3q3 * x[2]
     m22 = p[M2] + p[M3]
@@ -304,6 +320,17 @@ def acceleration(x, tau, f_ext, p):
     a0, a1, a2 = rhs0 / m11, rhs1 / m22, rhs2 / m33
     rcond = min(m11, m22, m33) / max(m11, m22, m33)
     ok = rcond >= RCOND_SINGULAR and math.isfinite(a0 + a1 + a2)
+    return a0, a1, a2, m11 * m22 * m33, ok
+
+
+@jit
+def acceleration(x, tau, f_ext, p):
+    """forward_dynamics at the state x = [q, q̇] by the model's written-out function.
+    Returns (q̈1, q̈2, q̈3, ok). (The integrator picks the function once per period.)"""
+    if p[MODEL] == PAPER:
+        a0, a1, a2, _, ok = printed_acceleration(x, tau, f_ext, p)
+    else:
+        a0, a1, a2, _, ok = lagrange_acceleration(x, tau, f_ext, p)
     return a0, a1, a2, ok
 
 
@@ -314,7 +341,7 @@ def rigid_body_torque(x, qdd, p):
     Fv = 0."""
     if p[MODEL] == PAPER:
         m11, m13, m31, m33 = _printed_inertia(x[0], x[2], p)
-        row0, row2 = _printed_velocity_terms(x[:3], x[3:], p)
+        row0, row2 = _printed_velocity_terms(x[0], x[2], x[3], x[5], p)
         return (m11 * qdd[0] + m13 * qdd[2] + row0,
                 p[M3] * qdd[1] + (p[M2] + p[M3]) * p[GRAVITY],
                 m31 * qdd[0] + m33 * qdd[2] + row2)
