@@ -86,7 +86,7 @@ def external_force(t, disturbances):
 @jit
 def _derivative(x, tau, t, p, disturbances, k, row, det_sign, printed):
     """k[row] = [q̇, q̈] at (t, x); False where M is singular, q̈ is not finite, or det M has
-    left the sign `det_sign` of the episode's start."""
+    left the sign `det_sign` of the episode's start. Compiled for each value of `printed`."""
     numba.literally(printed)
     f_ext = external_force(t, disturbances)
     if printed:
@@ -114,17 +114,18 @@ def advance(x, tau, t0, dt, substeps, p, disturbances, work, det_sign):
     slopes, row 4 the stage state, row 5 x at t0 (restored on failure: nothing is integrated
     through a singular M). `det_sign` is the sign of det M at the episode's start.
     """
-    # The model is chosen here, once per period, as a compile-time constant: a branch on the
-    # model inside the stage function made the `lagrange` hot loop about twice as slow.
+    # The model is chosen here, once per period, as a compile-time constant (`_derivative` is
+    # compiled for each value; the RK4 loop is inlined at both calls): a branch on the model
+    # in every stage, or a call to a separate RK4 function, made the `lagrange` twin episode
+    # up to twice as slow.
     if p[MODEL] == PAPER:
         return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, True)
     return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, False)
 
 
-@jit
+@numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
 def _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, printed):
-    """advance, compiled once for each model (`printed` is a literal)."""
-    numba.literally(printed)
+    """The body of advance for one model (`printed`: a constant, True for `paper`)."""
     stage = work[4]
     for i in range(6):
         work[5, i] = x[i]
