@@ -198,3 +198,24 @@ def test_scenario_record_round_trip():
     scenario = replace(get_scenario('paper_disturbed'), torque_limit=(math.inf, 500.0, 600.0))
     record = json.loads(json.dumps(scenario_record(scenario)))
     assert scenario_from_record(record) == scenario
+
+
+def test_report_says_where_each_controller_meets_the_printed_models_singularity(report):
+    """The section on model `paper` (SPEC 1.2): the twin's divergence of each preset, the
+    zeros of det M on θ1 = q3, and det M along the reference; redrawn from the bag alike."""
+    text = (report / 'report.md').read_text()
+    section = text[text.index('## The printed model (`paper`, SPEC 1.2)'):]
+    assert 'at -0.359, 0.021, 0.339' in section
+    for scenario in SCENARIOS:
+        paper = get_scenario(scenario).with_model('paper')
+        for name, preset in PRESETS.items():
+            config = load_preset(preset)
+            twin = Twin(paper, law=config.law, phi_s=config.phi_s,
+                        phi_r=config.phi_r).episode(config.genes)
+            assert twin.diverged and twin.reason == 'singular_inertia', (scenario, name)
+            assert (f'| {scenario} | {name} | **diverged** (singular_inertia at t = '
+                    f'{twin.diverged_at:g} s) |') in section, (scenario, name)
+        # the reference crosses det M = 0 near q = 0.339 at t ≈ 0.195 s: inside 0.25 s
+        assert f'| {scenario} | 314.1 |' in section and '| 0.1950, ' in section
+    record = json.loads(json.dumps(scenario_record(get_scenario('1khz').with_model('paper'))))
+    assert scenario_from_record(record).model == 'paper'
