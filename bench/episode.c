@@ -7,9 +7,11 @@
  *                reference (cyl_arm_smc.reference.joint_reference)
  *   advance      cyl_arm_sim.integrator.advance: RK4, zero-order hold over the control period,
  *                `substeps` steps, f_ext at every stage time (no rows: the scenarios measured)
- *   acceleration cyl_arm_sim.model.acceleration: q̈ = M⁻¹(τ − f_ext − C q̇ − F − G) of SPEC 1.1
+ *   acceleration cyl_arm_sim.model.lagrange_acceleration: q̈ = M⁻¹(τ − f_ext − C q̇ − F − G)
+ *                of SPEC 1.1
  *   ISE          Δ·Σ_k Σ_i e_i(t_k)², summed in sample order
- * Parameters are packed as in PlantParams.as_array(): [m1, m2, m3, I1, g, Fv1, Fv2, Fv3].
+ * Parameters are packed as in PlantParams.as_array(): [m1, m2, m3, I1, g, Fv1, Fv2, Fv3,
+ * model code]; only `lagrange` (code 0) is written here, the code is not read.
  * Built by bench/run.py with `gcc -O2 -shared -fPIC` and called through ctypes.
  */
 #include <math.h>

@@ -44,7 +44,9 @@ def build_parser():
                         help='a ROS parameter file such as a run\'s best_gains.yaml')
     parser.add_argument('--model', choices=MODELS,
                         help="the plant's and the controller's nominal model (default: the "
-                        "scenario's, lagrange); paper: the printed matrices of SPEC 1.2")
+                        "scenario's, lagrange); paper: the printed matrices of SPEC 1.2. With "
+                        "--namespace the attached worker must run it itself (sim model:=, smc "
+                        "nominal.model:=)")
     parser.add_argument('--law', choices=('smc', 'fuzzy_smc'), help='override the law')
     parser.add_argument('--boundary-layer', type=float, help='override the boundary layer φ')
     parser.add_argument('--backend', choices=('twin', 'ros'), default='twin')
