@@ -40,6 +40,7 @@ from cyl_arm_ga.pareto_run import ParetoRun
 from cyl_arm_ga.ros_evaluation import NoWorkers
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import GENE_NAMES
@@ -71,6 +72,8 @@ class OptimizerNode(Node):
                  'default: paper for ise, 1khz_deploy for pareto)'),
                 ('plants', 8, 'pareto: plants in the tuning set (SPEC 4.1)'),
                 ('plant_seed', 1, 'pareto: seed of the tuning plant set'),
+                ('model', '', "Plant and nominal model: 'lagrange' or 'paper' (the printed "
+                 "matrices, SPEC 1.2); '' = the scenario's"),
                 ('law', 'smc', "Control law tuned: 'smc' or 'fuzzy_smc'"),
                 ('boundary_layer', 0.0, 'Boundary layer φ of smc (0: sign)'),
                 ('max_evaluations', 0, 'Stop after this many episodes (0: no cap)'),
@@ -177,6 +180,7 @@ def validate_settings(s, namespace='/'):
          "a number >= 0 (unset: the fuzzy_smc preset's mean chattering)")
     scenarios = load_scenarios()
     need(s['scenario'] in scenarios, 'scenario', f'one of {", ".join(sorted(scenarios))}')
+    need(s['model'] in ('', *MODELS), 'model', f"'' (the scenario's) or one of {MODELS}")
     need(s['law'] in ('smc', 'fuzzy_smc'), 'law', "'smc' or 'fuzzy_smc'")
     need(math.isfinite(s['boundary_layer']) and s['boundary_layer'] >= 0, 'boundary_layer',
          'finite and >= 0')

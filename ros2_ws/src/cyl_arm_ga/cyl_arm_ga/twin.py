@@ -19,6 +19,8 @@ from cyl_arm_sim.actuator import actuate
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
+from cyl_arm_sim.integrator import step_time
+from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import jit
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ControllerConfig
@@ -39,6 +41,7 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
     pending = np.zeros(3)
     applied = np.zeros(3)
     previous = np.zeros(3)
+    det_sign = inertia_det_sign(x, plant)
     dt = period_ns / 1e9
     squared_error = 0.0
     variation = 0.0
@@ -56,7 +59,7 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
             traces[k, 0] = applied
             traces[k, 1:4] = out[1:4]
             traces[k, 4] = x[0:3]
-        status = advance(x, applied, t, dt, substeps, plant, disturbances, work)
+        status = advance(x, applied, t, dt, substeps, plant, disturbances, work, det_sign)
         if status != RUNNING:
             return dt * squared_error, variation / (steps * dt), status, k
     return dt * squared_error, variation / (steps * dt), RUNNING, steps
@@ -198,5 +201,5 @@ class Twin:
         metrics = episode_metrics(t, traces[:, 2], traces[:, 0], scenario.dt,
                                   scenario.duration, scenario.error_window_start)
         return Episode(metrics=metrics, diverged=diverged, reason=STATUS_REASONS[status],
-                       diverged_at=float(last * scenario.dt) if diverged else None,
+                       diverged_at=step_time(last, scenario.period_ns) if diverged else None,
                        steps=int(last), t=t, traces=traces)

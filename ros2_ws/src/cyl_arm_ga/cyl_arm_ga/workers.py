@@ -22,14 +22,17 @@ def executable(package, name):
 
 class Worker:
     """One sim + smc pair under `namespace`, in lockstep mode (or `mode`), for `scenario`;
-    the smc loads `params_file` if one is given."""
+    the smc loads `params_file` if one is given. `model` sets the plant's model and the
+    controller's nominal one (None: the scenario's and the smc's defaults)."""
 
-    def __init__(self, namespace, scenario, log_dir=None, mode='lockstep', params_file=None):
+    def __init__(self, namespace, scenario, log_dir=None, mode='lockstep', params_file=None,
+                 model=None):
         self.namespace = namespace
         self.scenario = scenario
         self.log_dir = log_dir
         self.mode = mode
         self.params_file = params_file
+        self.model = model
         self.processes = {}
 
     def start(self):
@@ -42,6 +45,9 @@ class Worker:
             'smc': [executable('cyl_arm_smc', 'smc'), '--ros-args', *remap, *params,
                     '-p', 'publish_diagnostics:=false'],
         }
+        if self.model:
+            commands['sim'] += ['-p', f'model:={self.model}']
+            commands['smc'] += ['-p', f'nominal.model:={self.model}']
         for name, command in commands.items():
             log = subprocess.DEVNULL
             if self.log_dir:

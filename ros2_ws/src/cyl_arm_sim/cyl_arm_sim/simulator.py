@@ -17,6 +17,7 @@ from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
+from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import INITIAL_STATE
 
@@ -75,9 +76,11 @@ class Simulator:
         self.config = config
         self._p = config.plant.as_array()
         self._limit = np.array(config.actuator_limit)
+        self._det_sign = inertia_det_sign(self.x, self._p)  # the new plant's path starts here
 
     def reset(self):
         self.x = np.array(self.config.initial_state)
+        self._det_sign = inertia_det_sign(self.x, self._p)
         self.k = 0
         self.tau = np.zeros(3)  # the τ applied over the last period
         self._pending = np.zeros(3)  # the command the delayed actuator applies next
@@ -107,7 +110,7 @@ class Simulator:
         pending = self._pending.copy()  # kept if the period fails
         actuate(command, pending, self.config.actuation_delay, self._limit, tau)
         code = advance(self.x, tau, self.t, self.config.dt, self.config.substeps, self._p,
-                       self.config.disturbances, self._work)
+                       self.config.disturbances, self._work, self._det_sign)
         if code != RUNNING:
             self.status, self.reason = DIVERGED, STATUS_REASONS[code]
             return self.status
