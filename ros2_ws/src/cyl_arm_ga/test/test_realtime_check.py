@@ -25,7 +25,12 @@ def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
     assert result['bounded'] and result['reason'] == '' and result['sim_time'] >= 10.0
     twin = Twin(get_scenario('1khz_deploy')).episode(load_preset('conventional_smc').genes)
     assert result['twin_ise'] == twin.metrics['ise']
-    assert result['ise'] == pytest.approx(result['twin_ise'], rel=0.3)
+    # On a host too loaded to keep 1 kHz the loop's own delay grows to tens of periods and
+    # this fails (measured: ratio 24 at load average 12, delay p90 24 periods); the message
+    # says so rather than the tolerance hiding it.
+    assert result['ise'] == pytest.approx(result['twin_ise'], rel=0.3), \
+        f'realtime ISE {result["ise"]} vs twin {result["twin_ise"]}; loop delay in periods ' \
+        f'{result["delay_periods"]}'
     assert result['within_tolerance'] and code == 0
     assert result['missing_states'] == 0
     delay = result['delay_periods']
