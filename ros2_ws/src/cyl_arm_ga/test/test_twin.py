@@ -178,7 +178,7 @@ def _deployed_loop(twin, genes, plant):
         pending = out[0].copy()
         applied.append(tau)
         assert advance(x, tau, t, scenario.dt, scenario.substeps, plant.as_array(),
-                       twin.disturbances, work) == RUNNING
+                       twin.disturbances, work, 1.0) == RUNNING
     return np.array(applied), np.array(errors)
 
 
