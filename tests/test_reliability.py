@@ -227,7 +227,6 @@ def test_a_killed_optimizer_leaves_no_worker_and_resumes_to_the_same_result(
     assert processes_of(namespace) == []
 
 
-@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def episode_starts(ros_context, namespace):
     """Receive times (ns) of the 'running' statuses of the workers' sims: episode starts."""
     node = rclpy.create_node('episode_watch', context=ros_context)
@@ -245,6 +244,7 @@ def episode_starts(ros_context, namespace):
     return starts, executor
 
 
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
         processes, tmp_path, wait_until, reference, signum, ros_context):
     namespace = f'/rel_{signum.name.lower()}'

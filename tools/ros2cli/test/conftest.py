@@ -37,8 +37,9 @@ def ros2_daemon():
     assert started.stdout in ('The daemon has been started\n',
                               'The daemon is already running\n'), started
     yield
-    stopped = finish(start_ros2('daemon', 'stop'))
-    assert stopped.stdout == 'The daemon has been stopped\n', stopped
+    stopped = finish(start_ros2('daemon', 'stop'))  # unless a test stopped it already
+    assert stopped.stdout in ('The daemon has been stopped\n',
+                              'The daemon is not running\n'), stopped
 
 
 def endpoints_missing_in_daemon(nodes, absent=()):

@@ -63,8 +63,13 @@ class DirectNode:
         return self
 
     def __exit__(self, exc_type, exc_value, traceback):
+        # only Ctrl-C (rclpy's handler) shuts the context down while a command runs: an
+        # error of a call it cut short is the interruption, not a failure
+        interrupted = exc_type is not None and not rclpy.ok()
         self.node.destroy_node()
         rclpy.try_shutdown()
+        if interrupted and issubclass(exc_type, RuntimeError):
+            raise KeyboardInterrupt from exc_value
 
     def __getattr__(self, name):
         return getattr(self.node, name)
