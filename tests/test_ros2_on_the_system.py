@@ -62,8 +62,18 @@ def live_graph_missing(node):
 
 
 @pytest.fixture(scope='module')
-def ros2_daemon():
-    """The daemon of the session's domain, started for the module and stopped after it."""
+def own_domain(spare_domains):
+    """A ROS domain of the module's own: the graph it checks holds its nodes and no others
+    (a node killed by an earlier test stays in a domain's graph until its lease runs out)."""
+    session_domain = os.environ['ROS_DOMAIN_ID']
+    (os.environ['ROS_DOMAIN_ID'],) = (str(d) for d in spare_domains(1))
+    yield
+    os.environ['ROS_DOMAIN_ID'] = session_domain
+
+
+@pytest.fixture(scope='module')
+def ros2_daemon(own_domain):
+    """The daemon of the module's domain, started for the module and stopped after it."""
     started = ros2('daemon', 'start')
     assert started.stdout in ('The daemon has been started\n',
                               'The daemon is already running\n'), started

@@ -16,7 +16,8 @@ from cyl_arm_smc.presets import write_parameter_file
 
 
 CHECKPOINT = 'checkpoint.json'
-CHECKPOINT_KEYS = ('settings', 'ga', 'elapsed_s')  # what a resume reads
+CHECKPOINT_KEYS = ('settings', 'elapsed_s')  # what a resume reads, besides the search state
+SEARCH_STATE_KEYS = {'ise': 'ga', 'pareto': 'nsga2'}  # by the checkpoint's objective
 HISTORY_FIELDS = ('generation', 'evaluations', 'best', 'mean', 'worst', 'stall',
                   'elapsed_s', *GENE_NAMES)
 
@@ -108,8 +109,14 @@ class RunDirectory:
             why = ('it ends early (truncated?)' if ends_early else
                    f'{error.msg} at line {error.lineno} column {error.colno}')
             raise RunDirectoryError(f'resume: {path} is not JSON: {why}') from None
-        missing = [key for key in CHECKPOINT_KEYS
-                   if not isinstance(checkpoint, dict) or key not in checkpoint]
+        if not isinstance(checkpoint, dict):
+            raise RunDirectoryError(f'resume: {path} is not a checkpoint: not a JSON object')
+        objective = checkpoint.get('objective', 'ise')
+        if objective not in SEARCH_STATE_KEYS:
+            raise RunDirectoryError(f'resume: {path} is not a checkpoint: unknown objective '
+                                    f'{objective!r}')
+        missing = [key for key in (*CHECKPOINT_KEYS, SEARCH_STATE_KEYS[objective])
+                   if key not in checkpoint]
         if missing:
             raise RunDirectoryError(f'resume: {path} is not a checkpoint: it lacks '
                                     f'{", ".join(missing)}')

@@ -30,9 +30,15 @@ def test_a_whole_checkpoint_reads_back(tmp_path):
     (b'generation 12\n', 'is not JSON: Expecting value at line 1 column 1'),
     (b'{"ga": {}} trailing', 'is not JSON: Extra data at line 1 column 12'),
     (b'\xff\xfe{}', 'is not JSON: not UTF-8 text at byte 0'),
-    (b'[1, 2]', 'is not a checkpoint: it lacks settings, ga, elapsed_s'),
+    (b'[1, 2]', 'is not a checkpoint: not a JSON object'),
+    (b'{}', 'is not a checkpoint: it lacks settings, elapsed_s, ga'),
     (b'{"settings": {}, "ga": {}}', 'is not a checkpoint: it lacks elapsed_s'),
-], ids=['truncated', 'empty', 'text', 'extra-data', 'binary', 'a-list', 'lacks-a-key'])
+    (b'{"objective": "pareto", "settings": {}, "ga": {}, "elapsed_s": 1}',
+     'is not a checkpoint: it lacks nsga2'),
+    (b'{"objective": "fastest", "settings": {}, "elapsed_s": 1}',
+     "is not a checkpoint: unknown objective 'fastest'"),
+], ids=['truncated', 'empty', 'text', 'extra-data', 'binary', 'a-list', 'an-empty-object',
+        'lacks-a-key', 'pareto-lacks-its-state', 'unknown-objective'])
 def test_a_checkpoint_that_is_not_one_is_refused_naming_the_file_and_left_as_it_is(
         tmp_path, content, why):
     directory = directory_with(tmp_path, content)
