@@ -71,6 +71,67 @@ def layer_violations(root):
     return violations
 
 
+def imported_modules(source):
+    """The dotted names a module imports anywhere: `import a.b` gives a.b, `from a.b import c`
+    gives a.b and a.b.c (c may be a module)."""
+    names = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names.add(node.module)
+            names.update(f'{node.module}.{alias.name}' for alias in node.names)
+    return names
+
+
+STUDIES = 'cyl_arm_ga.studies'
+
+
+def studies_imports(root):
+    """The production modules of cyl_arm_ga outside studies/ that import cyl_arm_ga.studies:
+    the GA, the twin, the episodes and the optimizer stand below the studies."""
+    package = os.path.join(root, 'ros2_ws', 'src', 'cyl_arm_ga', 'cyl_arm_ga')
+    found = set()
+    for base, dirs, files in os.walk(package):
+        dirs[:] = [d for d in dirs if d not in ('studies', '__pycache__')]
+        for name in (f for f in files if f.endswith('.py')):
+            path = os.path.join(base, name)
+            with open(path, encoding='utf-8') as stream:
+                imported = imported_modules(stream.read())
+            if any(m == STUDIES or m.startswith(STUDIES + '.') for m in imported):
+                found.add(os.path.relpath(path, root))
+    return found
+
+
+# STYLE.md: functions <= 60 lines (from `def` to their last line), modules <= 400 lines.
+MAX_FUNCTION_LINES = 60
+MAX_MODULE_LINES = 400
+
+
+def oversized(root):
+    """(file, what, lines) of every production module over MAX_MODULE_LINES and function over
+    MAX_FUNCTION_LINES, in the packages and tools/ros2cli (their test/ folders excepted)."""
+    found = set()
+    for directory in (os.path.join(root, 'ros2_ws', 'src'),
+                      os.path.join(root, 'tools', 'ros2cli')):
+        for base, dirs, files in os.walk(directory):
+            dirs[:] = [d for d in dirs if d not in ('test', 'build', 'install', 'log',
+                                                    '__pycache__')]
+            for name in (f for f in files if f.endswith('.py')):
+                path = os.path.join(base, name)
+                with open(path, encoding='utf-8') as stream:
+                    source = stream.read()
+                relative = os.path.relpath(path, root)
+                if len(source.splitlines()) > MAX_MODULE_LINES:
+                    found.add((relative, 'module', len(source.splitlines())))
+                for node in ast.walk(ast.parse(source)):
+                    if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                        length = node.end_lineno - node.lineno + 1
+                        if length > MAX_FUNCTION_LINES:
+                            found.add((relative, node.name, length))
+    return found
+
+
 def run(*cmd, timeout=60, **kwargs):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, **kwargs)
 
@@ -195,3 +256,55 @@ def test_shipped_configuration_is_installed():
         assert os.path.isfile(os.path.join(prefix, 'config', f'{preset}.yaml'))
     share = run('ros2', 'pkg', 'prefix', '--share', 'cyl_arm_sim').stdout.strip()
     assert os.path.isfile(os.path.join(share, 'config', 'scenarios.yaml'))
+
+
+def test_nothing_below_the_studies_imports_them():
+    found = studies_imports(ROOT)
+    assert not found, 'imports of cyl_arm_ga.studies from below: ' + ', '.join(sorted(found))
+
+
+def test_the_studies_check_finds_both_import_forms(tmp_path):
+    """Control experiment: `from cyl_arm_ga import studies` and `import cyl_arm_ga.studies.x`
+    outside studies/ are found; studies/ importing itself and the GA is not."""
+    package = tmp_path / 'ros2_ws' / 'src' / 'cyl_arm_ga' / 'cyl_arm_ga'
+    files = {
+        'optimizer_node.py': 'from cyl_arm_ga import studies\n',
+        'ga/algorithm.py': 'def late():\n    import cyl_arm_ga.studies.report\n',
+        'twin.py': 'from cyl_arm_ga.metrics import METRICS\n',
+        'studies/compare.py': 'from cyl_arm_ga.studies.report import write_report\n'
+                              'from cyl_arm_ga.twin import Twin\n',
+    }
+    for relative, text in files.items():
+        path = package / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    prefix = 'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/'
+    assert studies_imports(str(tmp_path)) == {prefix + 'optimizer_node.py',
+                                              prefix + 'ga/algorithm.py'}
+
+
+def test_no_function_over_60_lines_and_no_module_over_400():
+    found = oversized(ROOT)
+    assert not found, 'too long: ' + ', '.join(
+        f'{path} {what} ({lines} lines)' for path, what, lines in sorted(found))
+
+
+def test_the_size_check_finds_long_functions_and_modules_outside_tests(tmp_path):
+    """Control experiment: a 61-line function and a 401-line module are found, a 60-line
+    function is not, nor anything in a test/ folder."""
+    def function(name, lines):
+        return f'def {name}():\n' + '    x = 1\n' * (lines - 1)
+    files = {
+        'ros2_ws/src/cyl_arm_sim/cyl_arm_sim/long.py': function('long', 61) + function('ok', 60),
+        'tools/ros2cli/cyl_arm_ros2/big.py': 'x = 1\n' * 401,
+        'ros2_ws/src/cyl_arm_sim/test/test_long.py': function('test_long', 80) + 'x = 1\n' * 400,
+        'tools/ros2cli/test/test_big.py': 'x = 1\n' * 500,
+    }
+    for relative, text in files.items():
+        path = tmp_path / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    assert oversized(str(tmp_path)) == {
+        ('ros2_ws/src/cyl_arm_sim/cyl_arm_sim/long.py', 'long', 61),
+        ('tools/ros2cli/cyl_arm_ros2/big.py', 'module', 401),
+    }

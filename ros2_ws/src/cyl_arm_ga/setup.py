@@ -22,7 +22,7 @@ setup(
         'console_scripts': [
             'optimizer = cyl_arm_ga.optimizer_node:main',
             'evaluate = cyl_arm_ga.evaluate:main',
-            'compare = cyl_arm_ga.compare:main',
+            'compare = cyl_arm_ga.studies.compare:main',
             'realtime_check = cyl_arm_ga.realtime_check:main',
         ],
     },

@@ -60,42 +60,48 @@ class SettingsError(ValueError):
     """A parameter value the optimizer cannot run with."""
 
 
+def _typed_parameters(d):
+    """(name, default, description) of each read-only parameter with a typed default;
+    `d` holds the GA's defaults."""
+    return (
+        ('objective', 'ise', "'ise' (the paper's: ISE in one scenario) or 'pareto' "
+         '(tuning for deployment: mean ISE and mean chattering over a plant set)'),
+        ('scenario', '', 'Scenario of every episode (config/scenarios.yaml; '
+         'default: paper for ise, 1khz_deploy for pareto)'),
+        ('plants', 8, 'pareto: plants in the tuning set (SPEC 4.1)'),
+        ('plant_seed', 1, 'pareto: seed of the tuning plant set'),
+        ('model', '', "Plant and nominal model: 'lagrange' or 'paper' (the printed "
+         "matrices, SPEC 1.2); '' = the scenario's"),
+        ('law', 'smc', "Control law tuned: 'smc' or 'fuzzy_smc'"),
+        ('boundary_layer', 0.0, 'Boundary layer φ of smc (0: sign)'),
+        ('max_evaluations', 0, 'Stop after this many episodes (0: no cap)'),
+        ('crossover_fraction', d.crossover_fraction,
+         'Share of the non-elite children made by crossover (the rest by mutation)'),
+        ('elite_count', -1, 'Best individuals kept as they are (-1: ceil(5 % of pop))'),
+        ('fitness_limit', d.fitness_limit, 'Stop when the best fitness is below'),
+        ('stall_generations', d.stall_generations,
+         'Stop after this many generations without relative improvement'),
+        ('function_tolerance', d.function_tolerance, 'Relative improvement that counts'),
+        ('seed', 0, 'Seed of the run (same seed, same run)'),
+        ('evaluation', 'twin', "'twin' (in process) or 'ros' (every episode on workers)"),
+        ('workers', 1, 'Number of workers (sim + smc pairs) to spawn or attach to'),
+        ('spawn_workers', True, 'Start the workers as child processes (else attach)'),
+        ('worker_namespaces', [''],
+         'Namespaces of the workers (default <optimizer namespace>/w1 … /wN)'),
+        ('verify', 'final', "Re-run over ROS and check against the twin: 'none', "
+         "'final' (the best) or 'improvements' (every new best)"),
+        ('record', 'best', "Episodes recorded in the run bag: 'none', 'best', 'all'"),
+        ('output_dir', '', 'Run directory (default ./runs/<timestamp>)'),
+        ('resume', False, 'Continue the run in output_dir from its checkpoint'),
+        ('stall_timeout', 10.0, 'Seconds without progress before a worker is replaced'))
+
+
 class OptimizerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('optimizer', **kwargs)
         d = GAOptions()
         declare = self.declare_parameter
-        for name, default, description in (
-                ('objective', 'ise', "'ise' (the paper's: ISE in one scenario) or 'pareto' "
-                 '(tuning for deployment: mean ISE and mean chattering over a plant set)'),
-                ('scenario', '', 'Scenario of every episode (config/scenarios.yaml; '
-                 'default: paper for ise, 1khz_deploy for pareto)'),
-                ('plants', 8, 'pareto: plants in the tuning set (SPEC 4.1)'),
-                ('plant_seed', 1, 'pareto: seed of the tuning plant set'),
-                ('model', '', "Plant and nominal model: 'lagrange' or 'paper' (the printed "
-                 "matrices, SPEC 1.2); '' = the scenario's"),
-                ('law', 'smc', "Control law tuned: 'smc' or 'fuzzy_smc'"),
-                ('boundary_layer', 0.0, 'Boundary layer φ of smc (0: sign)'),
-                ('max_evaluations', 0, 'Stop after this many episodes (0: no cap)'),
-                ('crossover_fraction', d.crossover_fraction,
-                 'Share of the non-elite children made by crossover (the rest by mutation)'),
-                ('elite_count', -1, 'Best individuals kept as they are (-1: ceil(5 % of pop))'),
-                ('fitness_limit', d.fitness_limit, 'Stop when the best fitness is below'),
-                ('stall_generations', d.stall_generations,
-                 'Stop after this many generations without relative improvement'),
-                ('function_tolerance', d.function_tolerance, 'Relative improvement that counts'),
-                ('seed', 0, 'Seed of the run (same seed, same run)'),
-                ('evaluation', 'twin', "'twin' (in process) or 'ros' (every episode on workers)"),
-                ('workers', 1, 'Number of workers (sim + smc pairs) to spawn or attach to'),
-                ('spawn_workers', True, 'Start the workers as child processes (else attach)'),
-                ('worker_namespaces', [''],
-                 'Namespaces of the workers (default <optimizer namespace>/w1 … /wN)'),
-                ('verify', 'final', "Re-run over ROS and check against the twin: 'none', "
-                 "'final' (the best) or 'improvements' (every new best)"),
-                ('record', 'best', "Episodes recorded in the run bag: 'none', 'best', 'all'"),
-                ('output_dir', '', 'Run directory (default ./runs/<timestamp>)'),
-                ('resume', False, 'Continue the run in output_dir from its checkpoint'),
-                ('stall_timeout', 10.0, 'Seconds without progress before a worker is replaced')):
+        for name, default, description in _typed_parameters(d):
             try:
                 declare(name, default, ParameterDescriptor(description=description,
                                                            read_only=True))
@@ -112,7 +118,12 @@ class OptimizerNode(Node):
                  "(default: the fuzzy_smc preset's over the tuning plants)")):
             declare(name, None, ParameterDescriptor(description=description, read_only=True,
                                                     dynamic_typing=True))
-        self.progress = {
+        self.progress = self._progress_publishers()
+        self.episode_publisher = self.create_publisher(String, '~/episode', 10)
+
+    def _progress_publishers(self):
+        """One publisher per key of a progress row (`publish_progress`)."""
+        return {
             'generation': self.create_publisher(Int64, '~/generation', 10),
             'evaluations': self.create_publisher(Int64, '~/evaluations', 10),
             'best': self.create_publisher(Float64, '~/best_fitness', 10),
@@ -123,7 +134,6 @@ class OptimizerNode(Node):
             'best_chattering': self.create_publisher(Float64, '~/best_chattering', 10),
             'hypervolume': self.create_publisher(Float64, '~/hypervolume', 10),
         }
-        self.episode_publisher = self.create_publisher(String, '~/episode', 10)
 
     def settings(self):
         """The parameters as a validated dict (raises SettingsError naming the parameter)."""
@@ -193,15 +203,7 @@ def validate_settings(s, namespace='/'):
     need(s['stall_timeout'] > 0 and math.isfinite(s['stall_timeout']), 'stall_timeout', '> 0')
     for name in ('crossover_fraction', 'fitness_limit', 'function_tolerance'):
         need(math.isfinite(s[name]), name, 'finite')
-    namespaces = [ns for ns in s['worker_namespaces'] if ns]
-    if not namespaces:
-        # Under the optimizer's own namespace: `-r __ns:=/run_a` keeps two runs apart.
-        base = namespace.rstrip('/')
-        namespaces = [f'{base}/w{i + 1}' for i in range(s['workers'])]
-    need(all(ns.startswith('/') for ns in namespaces), 'worker_namespaces',
-         'absolute namespaces like /w1')
-    s['worker_namespaces'] = namespaces
-    s['workers'] = len(namespaces) if not s['spawn_workers'] else s['workers']
+    _worker_namespaces(s, namespace, need)
     if not s['output_dir']:
         s['output_dir'] = os.path.join('runs', datetime.now().strftime('%Y-%m-%d_%H-%M-%S'))
     if pareto:
@@ -217,6 +219,20 @@ def validate_settings(s, namespace='/'):
     except ValueError as error:
         raise SettingsError(f'GA settings: {error}') from None
     return s
+
+
+def _worker_namespaces(s, namespace, need):
+    """worker_namespaces made absolute ('' or none given: <namespace>/w1 … /wN); attached
+    workers count as many as their namespaces."""
+    namespaces = [ns for ns in s['worker_namespaces'] if ns]
+    if not namespaces:
+        # Under the optimizer's own namespace: `-r __ns:=/run_a` keeps two runs apart.
+        base = namespace.rstrip('/')
+        namespaces = [f'{base}/w{i + 1}' for i in range(s['workers'])]
+    need(all(ns.startswith('/') for ns in namespaces), 'worker_namespaces',
+         'absolute namespaces like /w1')
+    s['worker_namespaces'] = namespaces
+    s['workers'] = len(namespaces) if not s['spawn_workers'] else s['workers']
 
 
 def _pareto_settings(s, need):

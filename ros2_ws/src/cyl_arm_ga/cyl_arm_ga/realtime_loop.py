@@ -9,8 +9,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -20,13 +18,21 @@ from cyl_arm_bag import BagReader
 from cyl_arm_bag import BagWriter
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.workers import Worker
-from cyl_arm_sim.sim_node import answered_stamp
+from cyl_arm_sim.interface import answered_stamp
+from cyl_arm_sim.interface import COMMANDS
+from cyl_arm_sim.interface import EPISODE_KEY
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import REASON_KEY
+from cyl_arm_sim.interface import SIM_RESET
+from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.interface import STATUS_READER_QOS
+from cyl_arm_sim.simulator import DIVERGED
 
 
 START_TIMEOUT = 60.0  # s: the first start compiles the numba kernels if not cached
 SETTLE = 1.0          # s after the graph is wired, for the sim and smc to see each other
 TAIL = 1.0            # s of wall time past the duration (the sim keeps the wall clock)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class _Loop:
@@ -35,10 +41,10 @@ class _Loop:
         self.node = rclpy.create_node('realtime_check', context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        self.reset_client = self.node.create_client(Trigger, f'{self.ns}/sim/reset')
+        self.reset_client = self.node.create_client(Trigger, f'{self.ns}/{SIM_RESET}')
         self.statuses = []
-        self.node.create_subscription(DiagnosticStatus, f'{self.ns}/sim/status',
-                                      self.statuses.append, STATUS_QOS)
+        self.node.create_subscription(DiagnosticStatus, f'{self.ns}/{SIM_STATUS}',
+                                      self.statuses.append, STATUS_READER_QOS)
         self.worker = Worker(namespace, scenario.name, mode='realtime',
                              params_file=params_file).start()
 
@@ -53,22 +59,22 @@ class _Loop:
     def connected(self):
         node, ns = self.node, self.ns
         return (self.reset_client.service_is_ready()
-                and node.count_publishers(f'{ns}/effort_controller/commands') >= 1
-                and node.count_subscribers(f'{ns}/effort_controller/commands') >= 1
-                and node.count_publishers(f'{ns}/joint_states') >= 1
-                and node.count_subscribers(f'{ns}/joint_states') >= 1)
+                and node.count_publishers(f'{ns}/{COMMANDS}') >= 1
+                and node.count_subscribers(f'{ns}/{COMMANDS}') >= 1
+                and node.count_publishers(f'{ns}/{JOINT_STATES}') >= 1
+                and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 1)
 
     def reset(self):
         future = self.reset_client.call_async(Trigger.Request())
         if not self.spin_until(future.done, START_TIMEOUT):
-            raise RuntimeError(f'{self.ns}/sim/reset did not answer')
+            raise RuntimeError(f'{self.ns}/{SIM_RESET} did not answer')
         return int(future.result().message.rpartition('episode ')[2].rstrip(')'))
 
     def divergence(self, episode):
         for msg in self.statuses:
             values = {kv.key: kv.value for kv in msg.values}
-            if values.get('episode') == str(episode) and values.get('status') == 'diverged':
-                return values.get('reason', 'diverged')
+            if values.get(EPISODE_KEY) == str(episode) and values.get(STATUS_KEY) == DIVERGED:
+                return values.get(REASON_KEY, DIVERGED)
         return ''
 
     def close(self):
@@ -82,8 +88,8 @@ def states_from_bag(path, namespace):
     in the bag (from its last stamp 0: the reset's initial state)."""
     ns = namespace.rstrip('/')
     stamps, positions, efforts, answers = [], [], [], {}
-    for message in BagReader(path).messages([f'{ns}/joint_states',
-                                             f'{ns}/effort_controller/commands']):
+    for message in BagReader(path).messages([f'{ns}/{JOINT_STATES}',
+                                             f'{ns}/{COMMANDS}']):
         if message.topic.endswith('/commands'):
             command = deserialize_message(message.data, Float64MultiArray)
             stamp = answered_stamp(command)

@@ -16,26 +16,31 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterEvent
 import rclpy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cyl_arm_bag import qos as qos_format
+from cyl_arm_sim.interface import COMMANDS
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import RECORDER_QOS
+from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import SMC_REFERENCE
+from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
+from cyl_arm_sim.interface import SMC_TRACKING_ERROR
 
 
 # What a bag records of each worker (relative to the worker's namespace).
 WORKER_TOPICS = {
-    'joint_states': JointState,
-    'effort_controller/commands': Float64MultiArray,
-    'smc/reference': JointState,
-    'smc/tracking_error': JointState,
-    'smc/sliding_surface': JointState,
-    'sim/status': DiagnosticStatus,
+    JOINT_STATES: JointState,
+    COMMANDS: Float64MultiArray,
+    SMC_REFERENCE: JointState,
+    SMC_TRACKING_ERROR: JointState,
+    SMC_SLIDING_SURFACE: JointState,
+    SIM_STATUS: DiagnosticStatus,
 }
 # Volatile: the tap wants what is published from now on, not the last state kept for late
 # joiners; deep enough for a whole 20000-step episode between two drains.
-TAP_QOS = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
+TAP_QOS = RECORDER_QOS
 MATCH_TIMEOUT = 10.0  # s for every tapped topic to show a publisher
 MATCH_SETTLE = 0.5  # s more, for the publishers' side to match the tap too
 DRAIN_PERIOD = 0.002  # s between two drains of the drain thread

@@ -22,22 +22,31 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.msg import ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.metrics import episode_metrics
+from cyl_arm_sim.interface import EPISODE_KEY
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import REASON_KEY
+from cyl_arm_sim.interface import RECORDER_QOS
+from cyl_arm_sim.interface import SIM_NODE
+from cyl_arm_sim.interface import SIM_RESET
+from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import SMC_NODE
+from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.interface import STATUS_READER_QOS
+from cyl_arm_sim.interface import TIME_KEY
+from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import paper_reference
 from cyl_arm_smc.reference import reference_samples
 
 
 # Deep reader history: the optimizer must not lose states even if it lags the loop.
-RECORD_QOS = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RECORD_QOS = RECORDER_QOS
 
 
 class WorkerFailure(Exception):
@@ -121,20 +130,20 @@ class RosEpisodeRunner:
         self.stall_timeout = stall_timeout
         ns = self.namespace
         self.parameter_client = node.create_client(
-            SetParametersAtomically, f'{ns}/smc/set_parameters_atomically')
+            SetParametersAtomically, f'{ns}/{SMC_NODE}/set_parameters_atomically')
         self.sim_parameter_client = node.create_client(
-            SetParametersAtomically, f'{ns}/sim/set_parameters_atomically')
+            SetParametersAtomically, f'{ns}/{SIM_NODE}/set_parameters_atomically')
         self._sim_plant = None  # the plant the sim last accepted (None: not sent yet)
-        self.reset_client = node.create_client(Trigger, f'{ns}/sim/reset')
+        self.reset_client = node.create_client(Trigger, f'{ns}/{SIM_RESET}')
         # The states are taken straight from the subscription (see _drain), on a node of
         # their own that no executor spins: no executor round per message in this process.
         self._take_node = rclpy.create_node(
             f'_episode_recorder_{abs(hash((ns, id(self))))}', context=node.context,
             start_parameter_services=False, enable_rosout=False)
         self.state_subscription = self._take_node.create_subscription(
-            JointState, f'{ns}/joint_states', lambda _: None, RECORD_QOS, raw=True)
+            JointState, f'{ns}/{JOINT_STATES}', lambda _: None, RECORD_QOS, raw=True)
         self.status_subscription = node.create_subscription(
-            DiagnosticStatus, f'{ns}/sim/status', self._status_callback, STATUS_QOS)
+            DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
         self._statuses = {}
         self._idle()
 
@@ -246,7 +255,7 @@ class RosEpisodeRunner:
 
     def _status_callback(self, msg):
         values = {kv.key: kv.value for kv in msg.values}
-        self._statuses[int(values.get('episode', 0))] = values
+        self._statuses[int(values.get(EPISODE_KEY, 0))] = values
         self._progress()
         self._check_finished()
 
@@ -258,7 +267,7 @@ class RosEpisodeRunner:
             return
         self._drain()
         status = self._statuses.get(self._episode, {})
-        if len(self._samples) > self.scenario.steps or status.get('status') == 'diverged':
+        if len(self._samples) > self.scenario.steps or status.get(STATUS_KEY) == DIVERGED:
             self._collecting = False
             self.phase = 'finished'
 
@@ -300,9 +309,9 @@ class RosEpisodeRunner:
         stamps = np.array([_stamp_ns(raw) for _, raw in samples], dtype=np.int64)
         if not np.array_equal(stamps, np.arange(len(samples)) * scenario.period_ns):
             raise WorkerFailure(f'{self.namespace}: states missing or out of order')
-        if status.get('status') == 'diverged':
-            return RosEpisode(metrics={}, diverged=True, reason=status.get('reason', ''),
-                              diverged_at=float(status.get('time', 'nan')),
+        if status.get(STATUS_KEY) == DIVERGED:
+            return RosEpisode(metrics={}, diverged=True, reason=status.get(REASON_KEY, ''),
+                              diverged_at=float(status.get(TIME_KEY, 'nan')),
                               steps=len(samples) - 1, samples=samples, wall_time_s=wall)
         messages = [deserialize_message(raw, JointState) for _, raw in samples]
         K = scenario.steps

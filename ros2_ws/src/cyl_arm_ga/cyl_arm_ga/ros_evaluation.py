@@ -13,6 +13,10 @@ import time
 from cyl_arm_ga.ros_episode import RosEpisodeRunner
 from cyl_arm_ga.ros_episode import WorkerFailure
 from cyl_arm_ga.workers import Worker
+from cyl_arm_sim.interface import COMMANDS
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import SIM_RESET
+from cyl_arm_sim.interface import SMC_NODE
 
 
 WORKER_START_TIMEOUT = 60.0  # s: first start compiles the numba kernels if not cached
@@ -50,10 +54,10 @@ class WorkerPool:
         """The worker's loop is wired: the smc publishes commands the sim subscribes to, and
         it subscribes to the sim's states (besides this side's recorder)."""
         node, ns = self.node, namespace.rstrip('/')
-        return (node.count_publishers(f'{ns}/effort_controller/commands') >= 1
-                and node.count_subscribers(f'{ns}/effort_controller/commands') >= 1
-                and node.count_publishers(f'{ns}/joint_states') >= 1
-                and node.count_subscribers(f'{ns}/joint_states') >= 2)
+        return (node.count_publishers(f'{ns}/{COMMANDS}') >= 1
+                and node.count_subscribers(f'{ns}/{COMMANDS}') >= 1
+                and node.count_publishers(f'{ns}/{JOINT_STATES}') >= 1
+                and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 2)
 
     def wait_ready(self, timeout=WORKER_START_TIMEOUT, settle=1.0):
         deadline = time.monotonic() + timeout
@@ -74,7 +78,8 @@ class WorkerPool:
         missing = [ns for ns, r in self.runners.items()
                    if not (r.services_ready() and self._connected(ns))]
         raise NoWorkers(f'workers {missing} did not come up within {timeout:g} s (no '
-                        f'{missing[0]}/sim/reset or {missing[0]}/smc parameter service, or '
+                        f'{missing[0]}/{SIM_RESET} or {missing[0]}/{SMC_NODE} parameter '
+                        'service, or '
                         f'the sim and smc of {missing[0]} are not connected)')
 
     def _replace(self, namespace, reason):

@@ -9,11 +9,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from cyl_arm_ga.deployment import CHOSEN
-from cyl_arm_ga.deployment import deployment_study
-from cyl_arm_ga.deployment import dominance
-from cyl_arm_ga.deployment import front_from_run
-from cyl_arm_ga.deployment import mean_of
+from cyl_arm_ga.studies.deployment import CHOSEN
+from cyl_arm_ga.studies.deployment import deployment_study
+from cyl_arm_ga.studies.deployment import dominance
+from cyl_arm_ga.studies.deployment import front_from_run
+from cyl_arm_ga.studies.deployment import mean_of
 from cyl_arm_ga.twin import Twin
 from cyl_arm_ga.workers import executable
 from cyl_arm_sim.plant_sets import plant_set

@@ -12,7 +12,7 @@ published (`joint_states` is transient local with a history of 1000 states, so a
 that starts late still receives the current state and a slow recorder loses none);
 `realtime` — a wall-clock timer advances the plant with the latest command held
 (`joint_states` is reliable, volatile, keep-last 10, as ros2_control's
-joint_state_broadcaster). The QoS by mode: cyl_arm_sim.qos.
+joint_state_broadcaster). Names, QoS and status keys: cyl_arm_sim.interface.
 """
 
 import math
@@ -25,9 +25,6 @@ from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -35,9 +32,24 @@ from std_srvs.srv import Trigger
 
 from cyl_arm_sim.integrator import disturbance_row
 from cyl_arm_sim.integrator import NO_DISTURBANCE
+from cyl_arm_sim.interface import answered_stamp
+from cyl_arm_sim.interface import COMMAND_QOS
+from cyl_arm_sim.interface import COMMANDS
+from cyl_arm_sim.interface import EPISODE_KEY
+from cyl_arm_sim.interface import JOINT_NAMES
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import MODE_KEY
+from cyl_arm_sim.interface import REASON_KEY
+from cyl_arm_sim.interface import SIM_NODE
+from cyl_arm_sim.interface import SIM_RESET
+from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import STATE_QOS
+from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.interface import STATUS_QOS
+from cyl_arm_sim.interface import STEP_KEY
+from cyl_arm_sim.interface import TIME_KEY
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.plant_sets import set_plant
-from cyl_arm_sim.qos import STATE_QOS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import DONE
@@ -46,27 +58,10 @@ from cyl_arm_sim.simulator import Simulator
 from cyl_arm_sim.spin import run_node
 
 
-JOINT_NAMES = ['theta1', 'q2', 'q3']
 MODES = ('lockstep', 'realtime')
 # The fastest a Python timer usually keeps; shorter control periods are caught up per tick.
 MIN_TIMER_PERIOD = 1e-3
 
-STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def answered_stamp(command):
-    """The state stamp (ns) a command answers, if its sender says so.
-
-    The smc node labels its command's layout `theta1,q2,q3@<stamp ns>` (ros2_control's
-    effort controllers ignore the layout); commands without it are taken as they come.
-    """
-    if command.layout.dim:
-        _, at, stamp = command.layout.dim[0].label.rpartition('@')
-        if at and stamp.isdigit():
-            return int(stamp)
-    return None
 
 
 def _range(low, high, step=0.0):
@@ -75,7 +70,7 @@ def _range(low, high, step=0.0):
 
 class SimNode(Node):
     def __init__(self, **kwargs):
-        super().__init__('sim', **kwargs)
+        super().__init__(SIM_NODE, **kwargs)
         self.add_on_set_parameters_callback(self.validate_parameters_callback)
         self.add_post_set_parameters_callback(self.apply_parameters_callback)
         self.sim = None
@@ -90,14 +85,14 @@ class SimNode(Node):
 
         self.state_publisher = None
         self._state_publisher_for_mode()
-        self.status_publisher = self.create_publisher(DiagnosticStatus, 'sim/status',
+        self.status_publisher = self.create_publisher(DiagnosticStatus, SIM_STATUS,
                                                        STATUS_QOS)
         self.clock_publisher = None
         if self.get_parameter('publish_clock').value:
             self.clock_publisher = self.create_publisher(Clock, '/clock', 10)
         self.command_subscription = self.create_subscription(
-            Float64MultiArray, 'effort_controller/commands', self.command_callback, COMMAND_QOS)
-        self.reset_service = self.create_service(Trigger, 'sim/reset', self.reset_callback)
+            Float64MultiArray, COMMANDS, self.command_callback, COMMAND_QOS)
+        self.reset_service = self.create_service(Trigger, SIM_RESET, self.reset_callback)
         self.latest_command = [0.0, 0.0, 0.0]
 
         self._start_mode()
@@ -159,6 +154,11 @@ class SimNode(Node):
             description='Publish /clock with the simulated time', read_only=True))
         declare('initial_state', list(scenario.initial_state), ParameterDescriptor(
             description='Initial [q, q̇] (rad, m, m, rad/s, m/s, m/s)'))
+        self._declare_disturbance(disturbance)
+
+    def _declare_disturbance(self, disturbance):
+        """The disturbance.* parameters, their defaults the scenario's first disturbance."""
+        declare = self.declare_parameter
         declare('disturbance.shape', disturbance.get('shape', 'none'), ParameterDescriptor(
             description="External force f_ext: 'none', 'pulse', 'step' or 'sine'"))
         declare('disturbance.joint', int(disturbance.get('joint', 3)), ParameterDescriptor(
@@ -239,13 +239,13 @@ class SimNode(Node):
             self._start_mode()
 
     def _state_publisher_for_mode(self):
-        """joint_states with the QoS of the mode (cyl_arm_sim.qos): a new writer on a change."""
+        """joint_states with the QoS of the mode (interface.py): a new writer on a change."""
         qos = STATE_QOS[self.mode]
         if self.state_publisher is not None:
             if self.state_publisher.qos_profile == qos:
                 return
             self.destroy_publisher(self.state_publisher)
-        self.state_publisher = self.create_publisher(JointState, 'joint_states', qos)
+        self.state_publisher = self.create_publisher(JointState, JOINT_STATES, qos)
 
     # -- stepping ----------------------------------------------------------------------------
     def _start_mode(self):
@@ -318,8 +318,8 @@ class SimNode(Node):
         message = sim.status
         if sim.reason:
             message = f'{sim.status}: {sim.reason} at t = {sim.t:g} s'
-        values = {'status': sim.status, 'reason': sim.reason, 'step': str(sim.k),
-                  'time': repr(sim.t), 'episode': str(sim.episode), 'mode': self.mode}
+        values = {STATUS_KEY: sim.status, REASON_KEY: sim.reason, STEP_KEY: str(sim.k),
+                  TIME_KEY: repr(sim.t), EPISODE_KEY: str(sim.episode), MODE_KEY: self.mode}
         self.status_publisher.publish(DiagnosticStatus(
             level=level, name=self.get_fully_qualified_name(), message=message,
             hardware_id='cyl_arm_sim',

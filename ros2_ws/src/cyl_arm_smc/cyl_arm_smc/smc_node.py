@@ -23,15 +23,22 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
+from cyl_arm_sim.interface import COMMAND_LABEL_PREFIX
+from cyl_arm_sim.interface import COMMANDS
+from cyl_arm_sim.interface import CONTROLLER_STATE_QOS
+from cyl_arm_sim.interface import JOINT_NAMES
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import SMC_COMMAND_QOS as COMMAND_QOS
+from cyl_arm_sim.interface import SMC_NODE
+from cyl_arm_sim.interface import SMC_REFERENCE
+from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
+from cyl_arm_sim.interface import SMC_TRACKING_ERROR
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.model import PlantParams
-from cyl_arm_sim.qos import CONTROLLER_STATE_QOS
 from cyl_arm_sim.spin import run_node
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ControllerConfig
@@ -46,9 +53,7 @@ from cyl_arm_smc.reference import reference_table
 from cyl_arm_smc.reference import Sine
 
 
-JOINT_NAMES = ['theta1', 'q2', 'q3']
 DEFAULT_GENES = (20.0, 1.0, 20.0, 1.0, 20.0, 1.0, 50.0, 50.0, 50.0)  # conventional_smc
-COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_DEPTH = 100  # recorders are slower than the loop; a writer resends only what it keeps
 NOMINAL = ('m1', 'm2', 'm3', 'I1', 'g')
 
@@ -89,7 +94,7 @@ class Controller:
 
 class SmcNode(Node):
     def __init__(self, **kwargs):
-        super().__init__('smc', **kwargs)
+        super().__init__(SMC_NODE, **kwargs)
         self.controller = None
         self._declaring = True
         self.add_on_set_parameters_callback(self.validate_parameters_callback)
@@ -103,12 +108,12 @@ class SmcNode(Node):
         self._last_warning = 0.0
 
         self.command_publisher = self.create_publisher(
-            Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
-        self.reference_publisher = self.create_publisher(JointState, 'smc/reference',
+            Float64MultiArray, COMMANDS, COMMAND_QOS)
+        self.reference_publisher = self.create_publisher(JointState, SMC_REFERENCE,
                                                        DIAGNOSTICS_DEPTH)
-        self.error_publisher = self.create_publisher(JointState, 'smc/tracking_error',
+        self.error_publisher = self.create_publisher(JointState, SMC_TRACKING_ERROR,
                                                        DIAGNOSTICS_DEPTH)
-        self.surface_publisher = self.create_publisher(JointState, 'smc/sliding_surface',
+        self.surface_publisher = self.create_publisher(JointState, SMC_SLIDING_SURFACE,
                                                        DIAGNOSTICS_DEPTH)
         self.state_subscription = None
         self._subscribe_states(DurabilityPolicy.TRANSIENT_LOCAL)
@@ -179,7 +184,7 @@ class SmcNode(Node):
         if self.state_subscription is not None:
             self.destroy_subscription(self.state_subscription)
         self.state_subscription = self.create_subscription(
-            JointState, 'joint_states', self.joint_state_callback,
+            JointState, JOINT_STATES, self.joint_state_callback,
             CONTROLLER_STATE_QOS[durability], event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self.state_qos_incompatible_callback))
 
@@ -217,7 +222,7 @@ class SmcNode(Node):
         # applies a lockstep command only to that state.
         command = Float64MultiArray(data=out[TAU].tolist())
         command.layout.dim = [MultiArrayDimension(
-            label=f'{",".join(JOINT_NAMES)}@{stamp_ns}', size=3, stride=3)]
+            label=f'{COMMAND_LABEL_PREFIX}{stamp_ns}', size=3, stride=3)]
         self.command_publisher.publish(command)
         if c.publish_diagnostics:
             self._publish_diagnostics(msg.header, out)

@@ -2,19 +2,19 @@
 
 No rclpy, no messages: the optimizer node evaluates what `GA.ask()` returns (over ROS or on
 the in-process twin) and hands the fitness back with `GA.tell()`. See `algorithm` for the
-generation scheme and operators, `termination` for the stopping tests; `nsga2` (with
-`ranking`) is the multi-objective variant (NSGA-II) of SPEC 5.1.
+generation scheme and operators, `options` for its settings, `termination` for the stopping
+tests; `nsga2` (with `ranking`) is the multi-objective variant (NSGA-II) of SPEC 5.1.
 """
 
 from cyl_arm_ga.ga.algorithm import GA
-from cyl_arm_ga.ga.algorithm import GAOptions
-from cyl_arm_ga.ga.algorithm import JOINT_GROUPS
 from cyl_arm_ga.ga.algorithm import minimize
 from cyl_arm_ga.ga.algorithm import Result
 from cyl_arm_ga.ga.nsga2 import minimize_pareto
 from cyl_arm_ga.ga.nsga2 import NSGA2
 from cyl_arm_ga.ga.nsga2 import NSGA2Options
 from cyl_arm_ga.ga.nsga2 import ParetoResult
+from cyl_arm_ga.ga.options import GAOptions
+from cyl_arm_ga.ga.options import JOINT_GROUPS
 from cyl_arm_ga.ga.termination import Termination
 
 

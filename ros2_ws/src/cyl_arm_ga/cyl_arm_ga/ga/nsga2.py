@@ -38,8 +38,8 @@ import math
 import numpy as np
 
 from cyl_arm_ga.ga import operators as op
-from cyl_arm_ga.ga.algorithm import CROSSOVERS
-from cyl_arm_ga.ga.algorithm import JOINT_GROUPS
+from cyl_arm_ga.ga.options import CROSSOVERS
+from cyl_arm_ga.ga.options import JOINT_GROUPS
 from cyl_arm_ga.ga.ranking import crowded_tournament
 from cyl_arm_ga.ga.ranking import survivors
 from cyl_arm_ga.ga.termination import BudgetTermination

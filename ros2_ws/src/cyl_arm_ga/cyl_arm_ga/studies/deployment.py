@@ -24,7 +24,7 @@ DEPLOY_METRICS = ('ise', 'chattering', 'e_max', 'tau_peak')
 ACCEPTANCE_SEED = 2
 ACCEPTANCE_PLANTS = 30
 CHOSEN = 'GA-SMC (deployment)'
-# The presets under the names the comparison gives them (cyl_arm_ga.comparison).
+# The presets under the names the comparison gives them (cyl_arm_ga.studies.comparison).
 PRESET_LABELS = (('Conventional SMC', 'conventional_smc'), ('Fuzzy-SMC', 'fuzzy_smc'),
                  ('Table 2', 'table2'))
 BASELINES = ('Conventional SMC', 'Fuzzy-SMC')  # what the chosen point must dominate

@@ -9,9 +9,9 @@ from datetime import datetime
 import json
 import os
 
-from cyl_arm_ga import figures
-from cyl_arm_ga.report_deployment import deployment_section
 from cyl_arm_ga.strict_json import json_safe
+from cyl_arm_ga.studies import figures
+from cyl_arm_ga.studies.report_deployment import deployment_section
 from cyl_arm_smc.laws import GENE_NAMES
 
 
@@ -214,17 +214,9 @@ def _image(path, directory, caption):
     return [f'![{caption}]({os.path.relpath(path, directory)})', '', f'*{caption}*', '']
 
 
-def write_report(comparison, directory, command, redrawn=False):
-    """Figures, tables and report.md of `comparison` in `directory`; returns report.md."""
-    os.makedirs(directory, exist_ok=True)
-    figure_dir = os.path.join(directory, 'figures')
-    os.makedirs(figure_dir, exist_ok=True)
+def _header_lines(comparison, rows, command, redrawn):
+    """The title, where the episodes come from, the scenarios, the gains and the metric tables."""
     episodes = comparison.episodes
-    rows = write_tables(episodes, directory)
-    scenarios = []
-    for e in episodes:
-        if e.scenario.name not in [s.name for s in scenarios]:
-            scenarios.append(e.scenario)
     run = comparison.runs[0] if comparison.runs else {}
     now = datetime.now().astimezone().isoformat(timespec='seconds')
     lines = ['# GA-SMC against Table 2, conventional SMC and Fuzzy-SMC', '']
@@ -240,7 +232,7 @@ def write_report(comparison, directory, command, redrawn=False):
               f'{_number(max((r["ros_vs_twin"] or 0.0) for r in rows), 2)}; '
               'bag vs live metrics: '
               f'{_number(max(r["bag_vs_live"] for r in rows), 2)}.', '',
-              '## Scenarios', '', *_scenario_lines(scenarios), '',
+              '## Scenarios', '', *_scenario_lines(_scenarios_of(episodes)), '',
               '## Controllers and gains', '', *_gains_lines(episodes), '',
               '## Metrics (SPEC 3)', '',
               'Summed over the joints (e_max and τ_peak: the largest joint). ISE, IAE, ITAE '
@@ -255,8 +247,22 @@ def write_report(comparison, directory, command, redrawn=False):
                   'pulse so that the conventional SMC lands near the paper\'s 0.5303. The '
                   'conventional SMC and Fuzzy-SMC here stand for the paper\'s [23] and [24], '
                   'whose gains it does not give (SPEC 2).', '']
-    lines += ['## Figures', '']
-    for scenario in scenarios:
+    return lines
+
+
+def _scenarios_of(episodes):
+    """The episodes' scenarios, each once, in the order they first appear."""
+    scenarios = []
+    for e in episodes:
+        if e.scenario.name not in [s.name for s in scenarios]:
+            scenarios.append(e.scenario)
+    return scenarios
+
+
+def _scenario_figure_lines(episodes, directory, figure_dir):
+    """Per scenario: trajectories, errors, their zoom, torques and sliding variables."""
+    lines = ['## Figures', '']
+    for scenario in _scenarios_of(episodes):
         chosen = [e for e in episodes if e.scenario.name == scenario.name]
         paths = figures.scenario_figures(chosen, scenario, figure_dir)
         disturbed = bool(scenario.disturbances)
@@ -275,55 +281,83 @@ def write_report(comparison, directory, command, redrawn=False):
                         f'Applied torque/force per joint, {scenario.name} (symlog).{window}')
         lines += _image(paths['sliding'], directory,
                         f'Sliding variables s/b, {scenario.name} (symlog).{window}')
-    if comparison.ga_histories:
-        path = figures.convergence(comparison.ga_histories,
-                                   os.path.join(figure_dir, 'ga_convergence.png'))
-        lines += ['### GA convergence', '']
-        for history in comparison.ga_histories:
-            result = history['result']
-            lines.append(f'- GA on `{history["scenario"]}` (twin, seed {result["seed"]}): '
-                         f'best ISE {result["best_fitness"]:.6g} after {result["generations"]} '
-                         f'generations, {result["evaluations"]} evaluations, '
-                         f'{result["message"]} Run directory: `{history["directory"]}`.')
-        lines += ['', *_image(path, directory, 'GA convergence: best and mean fitness per '
-                              'generation (from history.csv, recorded in the bag)')]
-    robustness = comparison.studies.get('robustness')
-    if robustness:
-        path = figures.robustness(robustness, os.path.join(figure_dir, 'robustness.png'))
-        lines += ['## Beyond the paper: robustness (Monte Carlo on the twin)', '',
-                  f'{robustness["n"]} plants per scenario, the same for every controller '
-                  f'(seed {robustness["seed"]}): m2, m3 and I1 each scaled by '
-                  f'U(1 ± {robustness["mass_range"]:g}) against the controller\'s nominal '
-                  f'model, viscous friction Fv ~ U(0, {robustness["friction_max"]}) '
-                  '(N·m·s/rad, N·s/m, N·s/m), not compensated by the controller. '
-                  '**Measurement noise is not part of this study: the simulator does not '
-                  'implement it** (SPEC 4 allows it; nothing here fakes it).', '',
-                  *_robustness_lines(robustness), '',
-                  *_image(path, directory, 'Each controller\'s metric distribution over the '
-                          'perturbed plants (box: quartiles, whiskers 1.5 IQR)')]
-    tradeoff = comparison.studies.get('tradeoff')
-    if tradeoff:
-        path = figures.tradeoff(tradeoff, os.path.join(figure_dir, 'tradeoff.png'))
-        lines += ['## Beyond the paper: the chattering trade-off', '',
-                  f'A GA (population {tradeoff["population_size"]}, at most '
-                  f'{tradeoff["max_generations"]} generations, seed {tradeoff["seed"]}) on '
-                  f'`{tradeoff["scenario"]}` for each weight w of the fitness '
-                  f'ISE + w·chattering (+ {tradeoff["torque_weight"]:g}·Σ τ_peak), twin '
-                  'episodes of the sign law. The paper\'s fitness is w = 0.', '',
-                  *_tradeoff_lines(tradeoff), '',
-                  *_image(path, directory, 'ISE against chattering of the GA\'s best for each '
-                          'weight, with the presets for reference')]
+    return lines
+
+
+def _convergence_lines(histories, directory, figure_dir):
+    if not histories:
+        return []
+    path = figures.convergence(histories, os.path.join(figure_dir, 'ga_convergence.png'))
+    lines = ['### GA convergence', '']
+    for history in histories:
+        result = history['result']
+        lines.append(f'- GA on `{history["scenario"]}` (twin, seed {result["seed"]}): '
+                     f'best ISE {result["best_fitness"]:.6g} after {result["generations"]} '
+                     f'generations, {result["evaluations"]} evaluations, '
+                     f'{result["message"]} Run directory: `{history["directory"]}`.')
+    return lines + ['', *_image(path, directory, 'GA convergence: best and mean fitness per '
+                                'generation (from history.csv, recorded in the bag)')]
+
+
+def _robustness_section(robustness, directory, figure_dir):
+    if not robustness:
+        return []
+    path = figures.robustness(robustness, os.path.join(figure_dir, 'robustness.png'))
+    return ['## Beyond the paper: robustness (Monte Carlo on the twin)', '',
+            f'{robustness["n"]} plants per scenario, the same for every controller '
+            f'(seed {robustness["seed"]}): m2, m3 and I1 each scaled by '
+            f'U(1 ± {robustness["mass_range"]:g}) against the controller\'s nominal '
+            f'model, viscous friction Fv ~ U(0, {robustness["friction_max"]}) '
+            '(N·m·s/rad, N·s/m, N·s/m), not compensated by the controller. '
+            '**Measurement noise is not part of this study: the simulator does not '
+            'implement it** (SPEC 4 allows it; nothing here fakes it).', '',
+            *_robustness_lines(robustness), '',
+            *_image(path, directory, 'Each controller\'s metric distribution over the '
+                    'perturbed plants (box: quartiles, whiskers 1.5 IQR)')]
+
+
+def _tradeoff_section(tradeoff, directory, figure_dir):
+    if not tradeoff:
+        return []
+    path = figures.tradeoff(tradeoff, os.path.join(figure_dir, 'tradeoff.png'))
+    return ['## Beyond the paper: the chattering trade-off', '',
+            f'A GA (population {tradeoff["population_size"]}, at most '
+            f'{tradeoff["max_generations"]} generations, seed {tradeoff["seed"]}) on '
+            f'`{tradeoff["scenario"]}` for each weight w of the fitness '
+            f'ISE + w·chattering (+ {tradeoff["torque_weight"]:g}·Σ τ_peak), twin '
+            'episodes of the sign law. The paper\'s fitness is w = 0.', '',
+            *_tradeoff_lines(tradeoff), '',
+            *_image(path, directory, 'ISE against chattering of the GA\'s best for each '
+                    'weight, with the presets for reference')]
+
+
+def _reproduce_lines(comparison):
+    run = comparison.runs[0] if comparison.runs else {}
+    return ['## Reproduce', '',
+            f'- `{run.get("command", "ros2 run cyl_arm_ga compare")}`',
+            f'- Redraw from the bag: `ros2 run cyl_arm_ga compare --from-bags '
+            f'{comparison.bags[0] if comparison.bags else "DIR"}`',
+            '- One row of the table: `ros2 run cyl_arm_ga evaluate --scenario NAME '
+            '--preset PRESET` (or `--params-file best_gains.yaml`), same numbers.', '']
+
+
+def write_report(comparison, directory, command, redrawn=False):
+    """Figures, tables and report.md of `comparison` in `directory`; returns report.md."""
+    os.makedirs(directory, exist_ok=True)
+    figure_dir = os.path.join(directory, 'figures')
+    os.makedirs(figure_dir, exist_ok=True)
+    rows = write_tables(comparison.episodes, directory)
+    lines = _header_lines(comparison, rows, command, redrawn)
+    lines += _scenario_figure_lines(comparison.episodes, directory, figure_dir)
+    lines += _convergence_lines(comparison.ga_histories, directory, figure_dir)
+    lines += _robustness_section(comparison.studies.get('robustness'), directory, figure_dir)
+    lines += _tradeoff_section(comparison.studies.get('tradeoff'), directory, figure_dir)
     if comparison.studies.get('paper_model'):
         lines += _paper_model_lines(comparison.studies['paper_model'])
     deployment = comparison.studies.get('deployment')
     if deployment:
         lines += deployment_section(deployment, directory, figure_dir)
-    lines += ['## Reproduce', '',
-              f'- `{run.get("command", "ros2 run cyl_arm_ga compare")}`',
-              f'- Redraw from the bag: `ros2 run cyl_arm_ga compare --from-bags '
-              f'{comparison.bags[0] if comparison.bags else "DIR"}`',
-              '- One row of the table: `ros2 run cyl_arm_ga evaluate --scenario NAME '
-              '--preset PRESET` (or `--params-file best_gains.yaml`), same numbers.', '']
+    lines += _reproduce_lines(comparison)
     path = os.path.join(directory, 'report.md')
     with open(path, 'w') as stream:
         stream.write('\n'.join(lines))

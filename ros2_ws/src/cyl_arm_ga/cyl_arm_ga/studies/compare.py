@@ -19,9 +19,9 @@ import platform
 import shlex
 import sys
 
-from cyl_arm_ga.comparison_bag import read_comparison
-from cyl_arm_ga.comparison_bag import STUDY_TOPICS
-from cyl_arm_ga.report import write_report
+from cyl_arm_ga.studies.comparison_bag import read_comparison
+from cyl_arm_ga.studies.comparison_bag import STUDY_TOPICS
+from cyl_arm_ga.studies.report import write_report
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 
@@ -100,7 +100,7 @@ def _scenarios(args, parser):
 
 
 def _gains_controller(path, parser):
-    from cyl_arm_ga.comparison import ga_controller
+    from cyl_arm_ga.studies.comparison import ga_controller
     from cyl_arm_smc.presets import config_from_parameters
     from cyl_arm_smc.presets import parameters_from_file
     try:
@@ -130,11 +130,11 @@ def run(args, parser, output_dir, command, argv=()):
     from std_msgs.msg import String
 
     from cyl_arm_bag import BagWriter
-    from cyl_arm_ga.comparison import base_scenario
-    from cyl_arm_ga.comparison import ComparisonRun
-    from cyl_arm_ga.comparison import controllers_for
-    from cyl_arm_ga.comparison import ga_controller
-    from cyl_arm_ga.comparison import run_ga
+    from cyl_arm_ga.studies.comparison import base_scenario
+    from cyl_arm_ga.studies.comparison import ComparisonRun
+    from cyl_arm_ga.studies.comparison import controllers_for
+    from cyl_arm_ga.studies.comparison import ga_controller
+    from cyl_arm_ga.studies.comparison import run_ga
     from cyl_arm_smc.presets import config_from_parameters
     from cyl_arm_smc.presets import parameters_from_file
 
@@ -186,11 +186,11 @@ def run(args, parser, output_dir, command, argv=()):
 def _studies(args, names, ga, comparison, output_dir):
     from dataclasses import replace
 
-    from cyl_arm_ga.comparison import controllers_for
-    from cyl_arm_ga.comparison import preset_controllers
-    from cyl_arm_ga.studies import DEFAULT_WEIGHTS
-    from cyl_arm_ga.studies import robustness_study
-    from cyl_arm_ga.studies import tradeoff_study
+    from cyl_arm_ga.studies.comparison import controllers_for
+    from cyl_arm_ga.studies.comparison import preset_controllers
+    from cyl_arm_ga.studies.twin_studies import DEFAULT_WEIGHTS
+    from cyl_arm_ga.studies.twin_studies import robustness_study
+    from cyl_arm_ga.studies.twin_studies import tradeoff_study
     if args.robustness > 0:
         _print(f'robustness: {args.robustness} perturbed plants per scenario on the twin')
         pairs = {}
@@ -224,8 +224,8 @@ def _studies(args, names, ga, comparison, output_dir):
 
 def _paper_model(names, ga, comparison):
     """The report's section on the printed model (SPEC 1.2), from twin episodes."""
-    from cyl_arm_ga.comparison import controllers_for
-    from cyl_arm_ga.comparison import paper_model_study
+    from cyl_arm_ga.studies.comparison import controllers_for
+    from cyl_arm_ga.studies.comparison import paper_model_study
     _print('printed model (SPEC 1.2): where each controller meets its singularity (twin)')
     study = paper_model_study([get_scenario(n) for n in names],
                               {n: controllers_for(n, ga) for n in names})
@@ -233,16 +233,16 @@ def _paper_model(names, ga, comparison):
 
 
 def _deployment(args, output_dir):
-    """The deployment study (cyl_arm_ga.deployment) of a pareto run directory's chosen point,
+    """The deployment study (studies/deployment.py) of a pareto run directory's chosen point,
     or of a tuning run on the twin, with its realtime check."""
     from dataclasses import asdict
 
-    from cyl_arm_ga.deployment import deployment_study
-    from cyl_arm_ga.deployment import front_from_result
-    from cyl_arm_ga.deployment import front_from_run
     from cyl_arm_ga.pareto import ParetoSettings
     from cyl_arm_ga.pareto import tune_for_deployment
     from cyl_arm_ga.realtime_check import realtime_check
+    from cyl_arm_ga.studies.deployment import deployment_study
+    from cyl_arm_ga.studies.deployment import front_from_result
+    from cyl_arm_ga.studies.deployment import front_from_run
     from cyl_arm_smc.presets import config_from_parameters
     from cyl_arm_smc.presets import parameters_from_file
     from cyl_arm_smc.presets import write_parameter_file

@@ -16,10 +16,6 @@ import time
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from cyl_arm_ga.comparison_bag import EPISODE_TOPIC
-from cyl_arm_ga.comparison_bag import GA_TOPIC
-from cyl_arm_ga.comparison_bag import RUN_TOPIC
-from cyl_arm_ga.comparison_bag import scenario_record
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.optimization import genes_dict
@@ -27,6 +23,10 @@ from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.strict_json import json_safe
+from cyl_arm_ga.studies.comparison_bag import EPISODE_TOPIC
+from cyl_arm_ga.studies.comparison_bag import GA_TOPIC
+from cyl_arm_ga.studies.comparison_bag import RUN_TOPIC
+from cyl_arm_ga.studies.comparison_bag import scenario_record
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.presets import load_preset

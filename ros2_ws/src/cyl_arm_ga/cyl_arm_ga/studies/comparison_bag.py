@@ -34,6 +34,10 @@ from cyl_arm_ga.metrics import episode_metrics
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.strict_json import json_safe
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import SMC_REFERENCE
+from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
+from cyl_arm_sim.interface import SMC_TRACKING_ERROR
 from cyl_arm_sim.scenarios import Scenario
 from cyl_arm_smc.reference import paper_reference
 from cyl_arm_smc.reference import reference_samples
@@ -45,8 +49,8 @@ GA_TOPIC = '/compare/ga_history'
 STUDY_TOPICS = {'robustness': '/compare/robustness', 'tradeoff': '/compare/tradeoff',
                 'deployment': '/compare/deployment',
                 'paper_model': '/compare/paper_model'}
-DIAGNOSTIC_TOPICS = {'reference': 'smc/reference', 'error': 'smc/tracking_error',
-                     'surface': 'smc/sliding_surface'}
+DIAGNOSTIC_TOPICS = {'reference': SMC_REFERENCE, 'error': SMC_TRACKING_ERROR,
+                     'surface': SMC_SLIDING_SURFACE}
 # Two subscriptions of one process receive an episode's first state this close together.
 MATCH_TOLERANCE_NS = 200_000_000
 # The smc's diagnostics of an episode arrive after its first state (one process's receive
@@ -220,7 +224,7 @@ def read_comparison(paths):
             ns = marker['namespace']
             if ns not in segments:
                 segments[ns] = {key: _segments(streams.get(f'{ns}/{topic}', []))
-                                for key, topic in (('states', 'joint_states'),
+                                for key, topic in (('states', JOINT_STATES),
                                                    *DIAGNOSTIC_TOPICS.items())}
             scenario = scenario_from_record(marker['scenario_config'])
             starts = [s[0][0] for s in segments[ns]['states']]

@@ -3,12 +3,12 @@ on the acceptance plants under deployment conditions, its front, its realtime ch
 
 import os
 
-from cyl_arm_ga import figures
-from cyl_arm_ga.deployment import BASELINES
-from cyl_arm_ga.deployment import CHOSEN
-from cyl_arm_ga.deployment import dominance
-from cyl_arm_ga.deployment import mean_of
 from cyl_arm_ga.pareto_figures import front_figure
+from cyl_arm_ga.studies import figures
+from cyl_arm_ga.studies.deployment import BASELINES
+from cyl_arm_ga.studies.deployment import CHOSEN
+from cyl_arm_ga.studies.deployment import dominance
+from cyl_arm_ga.studies.deployment import mean_of
 
 
 def _number(value, digits=4):

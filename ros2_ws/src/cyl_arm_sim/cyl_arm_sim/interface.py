@@ -1,0 +1,90 @@
+"""The ROS interface of a worker (one `sim` + one `smc`), in one place: the names of its
+topics and services, their QoS, the joint names, the stamp label of a command and the keys of
+`sim/status`. Every node, episode, recorder and tool takes them from here (docs/contract/
+interface.md describes them); cyl_arm_sim is the lowest package that all of them depend on.
+
+Names are relative to the worker's namespace (`f'{ns}/{JOINT_STATES}'`).
+
+The QoS of `joint_states`, by the sim's mode: what its writer offers and a controller asks.
+
+- `realtime`: what ros2_control's joint_state_broadcaster offers and a ROS user expects —
+  reliable, volatile, keep-last 10. A reader that joins gets the next state (a millisecond
+  later), not a burst of old ones: `ros2 topic echo /joint_states --once` prints one.
+- `lockstep`: the sim publishes a state and waits for its command, so a controller that
+  starts late must still get the current state (transient local), and a reliable writer
+  can only resend what it still holds, so a reader slower than the loop (a recorder, the
+  optimizer on a loaded machine) needs a deep history to lose nothing (depth 1000).
+A controller subscribes transient-local (compatible with the lockstep writer only) and
+falls back to volatile when the writer it finds offers that (see cyl_arm_smc.smc_node).
+"""
+
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+
+
+JOINT_NAMES = ['theta1', 'q2', 'q3']
+
+# Topics and services of a worker.
+JOINT_STATES = 'joint_states'                  # sensor_msgs/JointState, sim -> smc
+COMMANDS = 'effort_controller/commands'        # std_msgs/Float64MultiArray, smc -> sim
+SIM_STATUS = 'sim/status'                      # diagnostic_msgs/DiagnosticStatus
+SIM_RESET = 'sim/reset'                        # std_srvs/Trigger
+SMC_REFERENCE = 'smc/reference'                # sensor_msgs/JointState, the smc's diagnostics
+SMC_TRACKING_ERROR = 'smc/tracking_error'
+SMC_SLIDING_SURFACE = 'smc/sliding_surface'
+SIM_NODE = 'sim'                               # node names (their parameter services)
+SMC_NODE = 'smc'
+
+# The keys of sim/status (DiagnosticStatus.values, all strings): the simulator's status
+# ('running', 'done', 'diverged') and why, the step k, the time t (repr), the episode number
+# (counted by resets) and the mode.
+STATUS_KEY = 'status'
+REASON_KEY = 'reason'
+STEP_KEY = 'step'
+TIME_KEY = 'time'
+EPISODE_KEY = 'episode'
+MODE_KEY = 'mode'
+
+# The command's layout label: `theta1,q2,q3@<stamp ns>`, the stamp of the state it answers
+# (ros2_control's effort controllers ignore the layout).
+COMMAND_LABEL_PREFIX = ','.join(JOINT_NAMES) + '@'
+
+
+def command_label(stamp_ns):
+    """The layout label of the command that answers the state stamped `stamp_ns`."""
+    return f'{COMMAND_LABEL_PREFIX}{stamp_ns}'
+
+
+def answered_stamp(command):
+    """The state stamp (ns) a command answers, if its sender says so (`command_label`);
+    commands without it are taken as they come (None)."""
+    if command.layout.dim:
+        _, at, stamp = command.layout.dim[0].label.rpartition('@')
+        if at and stamp.isdigit():
+            return int(stamp)
+    return None
+
+
+
+STATE_QOS = {
+    'realtime': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE),
+    'lockstep': QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
+}
+# a controller needs only the newest state; older answers are ignored by stamp
+CONTROLLER_STATE_QOS = {
+    durability: QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=durability)
+    for durability in (DurabilityPolicy.TRANSIENT_LOCAL, DurabilityPolicy.VOLATILE)}
+# sim/status: the newest status reaches a reader that joins late.
+STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The sim's command reader, and the smc's command writer (deeper: it must not drop one).
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+SMC_COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# A reader of every status of an episode (the ROS episode, the realtime loop).
+STATUS_READER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# A recorder of an episode's streams: deep enough that a slow reader loses nothing.
+RECORDER_QOS = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
