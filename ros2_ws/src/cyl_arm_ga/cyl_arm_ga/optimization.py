@@ -57,13 +57,31 @@ def deployment_warning(scenario):
             'ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)']
 
 
+class SilentSink:
+    """Where a run reports its progress when nobody publishes it (a GA inside a study): its
+    `out` lines only. A sink has `progress(row)`, `episode(marker)` (an std_msgs/String) and
+    `topic(key)`, the topic name under which the bag files a progress key or 'episode'."""
+
+    def progress(self, row):
+        pass
+
+    def episode(self, marker):
+        pass
+
+    def topic(self, key):
+        return f'/{key}'
+
+
 class OptimizationRun:
     objective = 'ise'
 
-    def __init__(self, node, executor, settings, out=print):
+    def __init__(self, node, executor, settings, out=print, sink=None):
+        """`node` lends its logger, context and graph to the workers; progress goes to
+        `sink` (the optimizer node's topics, by default nowhere)."""
         self.node = node
         self.executor = executor
         self.out = out
+        self.sink = sink if sink is not None else SilentSink()
         self.directory = RunDirectory(settings['output_dir'])
         resume = settings['resume']
         self.directory.prepare(resume)
@@ -214,9 +232,8 @@ class OptimizationRun:
             'scenario': self.scenario.name, 'fitness': episode.fitness,
             'diverged': episode.diverged, 'reason': episode.reason,
             'start_time_ns': start_ns}))
-        self.node.episode_publisher.publish(marker)
-        self.bag.write_message(self.node.episode_publisher.topic_name, marker,
-                               log_time_ns=start_ns)
+        self.sink.episode(marker)
+        self.bag.write_message(self.sink.topic('episode'), marker, log_time_ns=start_ns)
 
     def verify(self, genes, record):
         """The gains over ROS against the twin: every metric equal to 1e-9 relative."""
@@ -261,14 +278,14 @@ class OptimizationRun:
         mean = row['mean'] if row['mean'] is not None else math.inf
         self.out(f'{g:5d}         {row["evaluations"]:10d}    {row["best"]:11.5g}    '
                  f'{mean:11.5g}    {row["stall"]:5d}')
-        self.node.publish_progress(row)
+        self.sink.progress(row)
         if self.bag is not None:
             from std_msgs.msg import Float64
             now = time.time_ns()
-            progress = self.node.progress  # the topics as published (under the node's name)
-            self.bag.write_message(progress['best'].topic_name,
+            # the topics as published (under the node's name)
+            self.bag.write_message(self.sink.topic('best'),
                                    Float64(data=float(row['best'])), log_time_ns=now)
-            self.bag.write_message(progress['mean'].topic_name,
+            self.bag.write_message(self.sink.topic('mean'),
                                    Float64(data=float(mean)), log_time_ns=now)
 
     def write_results(self, wall, final):

@@ -165,6 +165,33 @@ class OptimizerNode(Node):
         self.progress['best_x'].publish(genes)
 
 
+class NodeSink:
+    """The optimizer node's topics as the sink of a run (optimization.SilentSink says what a
+    sink is)."""
+
+    def __init__(self, node):
+        self.node = node
+
+    def progress(self, row):
+        self.node.publish_progress(row)
+
+    def episode(self, marker):
+        self.node.episode_publisher.publish(marker)
+
+    def topic(self, key):
+        publisher = (self.node.episode_publisher if key == 'episode'
+                     else self.node.progress[key])
+        return publisher.topic_name
+
+
+def default_settings():
+    """Every parameter of the optimizer at its default, as OptimizerNode.settings() gives
+    them before validation: for a run built without a node (validate_settings)."""
+    settings = {name: default for name, default, _ in _typed_parameters(GAOptions())}
+    settings.update(population_size=None, max_generations=None, chattering_limit=None)
+    return settings
+
+
 def validate_settings(s, namespace='/'):
     def need(ok, name, message):
         if not ok:
@@ -291,8 +318,8 @@ def make_run(node, executor, settings, out):
             pass   # RunDirectory.prepare says what is wrong with the directory
     if objective == 'pareto':
         settings.setdefault('pareto', ParetoSettings())
-        return ParetoRun(node, executor, settings, out)
-    return OptimizationRun(node, executor, settings, out)
+        return ParetoRun(node, executor, settings, out, sink=NodeSink(node))
+    return OptimizationRun(node, executor, settings, out, sink=NodeSink(node))
 
 
 def _stopped(stop, run):

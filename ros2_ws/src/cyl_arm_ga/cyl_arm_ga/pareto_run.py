@@ -2,10 +2,11 @@
 run directory, the per-generation display and progress topics, checkpoint and resume.
 
 Node-agnostic like optimization.OptimizationRun: it is given the node (for its logger and
-progress publishers), an executor and validated settings. The search runs on the twin; with
-`verify` (default 'final') the chosen gains are run once more over ROS, on a spawned sim +
-smc worker in lockstep on the nominal plant, and every metric is checked against the twin's
-to 1e-9 relative. The worker starts with the run, so it is ready when the search ends.
+the workers), an executor, validated settings and the sink of its progress (the node's).
+The search runs on the twin; with `verify` (default 'final') the chosen gains are run once
+more over ROS, on a spawned sim + smc worker in lockstep on the nominal plant, and every
+metric is checked against the twin's to 1e-9 relative. The worker starts with the run, so it
+is ready when the search ends.
 """
 
 import math
@@ -17,6 +18,7 @@ import numpy as np
 from cyl_arm_ga.ga.ranking import hypervolume_2d
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.optimization import SilentSink
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.optimization import VERIFY_TOLERANCE
 from cyl_arm_ga.pareto import OBJECTIVES
@@ -42,10 +44,11 @@ def genes_dict(genes):
 class ParetoRun:
     objective = 'pareto'
 
-    def __init__(self, node, executor, settings, out=print):
+    def __init__(self, node, executor, settings, out=print, sink=None):
         """settings: the node's validated settings, with settings['pareto'] a ParetoSettings."""
         self.node = node
         self.executor = executor
+        self.sink = sink if sink is not None else SilentSink()
         self.settings = settings
         self.pool = None
         self.verification = None
@@ -159,7 +162,7 @@ class ParetoRun:
                  f'   {row["hypervolume"]:10.5g}')
         _, front_f, front_cv = self.tuning.moga.front()
         front_ise = front_f[front_cv <= 0.0, 0]
-        self.node.publish_progress({
+        self.sink.progress({
             'generation': row['generation'], 'evaluations': row['evaluations'],
             'best': ise, 'mean': float(np.mean(front_ise)) if front_ise.size else math.inf,
             'worst': float(np.max(front_ise)) if front_ise.size else math.inf,

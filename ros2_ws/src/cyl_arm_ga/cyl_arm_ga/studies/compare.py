@@ -127,7 +127,6 @@ def run(args, parser, output_dir, command, argv=()):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from std_msgs.msg import String
 
     from cyl_arm_bag import BagWriter
     from cyl_arm_ga.studies.comparison import base_scenario
@@ -142,7 +141,6 @@ def run(args, parser, output_dir, command, argv=()):
     fixed = _gains_controller(args.gains_file, parser) if args.gains_file else None
     rclpy.init(args=['compare', *argv])  # rcl reads the --ros-args part (-r __ns:=...)
     node = Node('compare')
-    node.episode_publisher = node.create_publisher(String, '~/episode', 10)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     bag = BagWriter(os.path.join(output_dir, 'bag'), flush_interval=1.0,
@@ -163,7 +161,7 @@ def run(args, parser, output_dir, command, argv=()):
             for base in dict.fromkeys(base_scenario(n) for n in names):
                 directory = os.path.join(output_dir, f'ga_{base}')
                 _print(f'GA-SMC: GA on the twin, scenario {base} -> {directory}')
-                result, history = run_ga(node.context, executor, base, directory, args.seed,
+                result, history = run_ga(node, executor, base, directory, args.seed,
                                          args.quick, out=_print)
                 gains = os.path.join(directory, 'best_gains.yaml')
                 config = config_from_parameters(parameters_from_file(gains), source=gains)

@@ -13,7 +13,6 @@ import json
 import os
 import time
 
-from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from cyl_arm_ga.metrics import METRICS
@@ -53,24 +52,22 @@ def base_scenario(name, scenarios=None):
     return name
 
 
-def run_ga(node_context, executor, scenario, directory, seed, quick, out=print):
-    """A fresh GA run on the twin with the optimizer's settings; returns (result, history)."""
-    from cyl_arm_ga.optimizer_node import OptimizerNode
+def run_ga(node, executor, scenario, directory, seed, quick, out=print):
+    """A fresh GA run on the twin with the optimizer's settings (its defaults and checks,
+    no node of its own: `node` lends its logger); returns (result, history)."""
+    from cyl_arm_ga.optimizer_node import default_settings
+    from cyl_arm_ga.optimizer_node import validate_settings
     values = {'scenario': scenario, 'output_dir': directory, 'seed': seed,
               'evaluation': 'twin', 'verify': 'none', 'record': 'none',
               **(QUICK_GA if quick else {})}
-    node = OptimizerNode(context=node_context,
-                         parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
-    executor.add_node(node)
-    run = OptimizationRun(node, executor, node.settings(), out=out)
+    settings = validate_settings({**default_settings(), **values}, node.get_namespace())
+    run = OptimizationRun(node, executor, settings, out=out)
     try:
         run.open()
         result = run.run()
         history = [dict(row) for row in run.ga.history]
     finally:
         run.close()
-        executor.remove_node(node)
-        node.destroy_node()
     return result, history
 
 
@@ -86,6 +83,7 @@ class ComparisonRun:
         self.stall_timeout = stall_timeout
         self.episodes = 0
         self.recorder = None
+        self.episode_publisher = node.create_publisher(String, '~/episode', 10)
 
     def write_json(self, topic, data):
         self.bag.write_message(topic, String(data=json.dumps(json_safe(data))),
@@ -151,7 +149,7 @@ class ComparisonRun:
             'twin_diverged': twin.diverged,
             'twin_max_relative_difference': difference}
         message = String(data=json.dumps(json_safe(marker)))
-        self.node.episode_publisher.publish(message)
+        self.episode_publisher.publish(message)
         self.bag.write_message(EPISODE_TOPIC, message, log_time_ns=start_ns)
         state = (f'diverged ({episode.reason} at t = {episode.diverged_at:g} s)'
                  if episode.diverged else f'ISE {episode.metrics["ise"]:.6g}, '
