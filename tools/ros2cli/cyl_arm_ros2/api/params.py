@@ -1,5 +1,7 @@
 """Parameters of remote nodes through their parameter services, as ros2param shows them."""
 
+import time
+
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.msg import ParameterValue
@@ -16,6 +18,11 @@ from cyl_arm_ros2.api import node as graph
 # graph has: Fast DDS may wait for the next periodic announcement, 3 s later
 SERVICE_WAIT = 10.0
 CALL_TIMEOUT = 10.0  # seconds for an answer once they are there
+# A server whose response writer has not yet matched the client's reader drops the response
+# ("failed to send response (timeout)" on its side; seen with Fast DDS on a loaded host), so
+# a request without an answer after this long is sent again (every parameter call is
+# idempotent: a repeated set sets the same values).
+RESEND_AFTER = 2.0
 
 TYPE_STRINGS = {
     ParameterType.PARAMETER_BOOL: 'boolean',
@@ -73,26 +80,38 @@ class ParameterClient:
         if not node.wait_for(self.client.services_are_ready, SERVICE_WAIT):
             raise RuntimeError('Could not reach parameter services')
 
-    def _result(self, future):
-        rclpy.spin_until_future_complete(self.node.node, future, timeout_sec=CALL_TIMEOUT)
-        response = future.result() if future.done() else None
-        if response is None:
-            error = future.exception() if future.done() else 'timed out'
-            raise RuntimeError(
-                f"Exception while calling service of node '{self.node_name}': {error}")
-        return response
+    def _result(self, send):
+        """The response to the request that `send()` makes (it returns the future), sent
+        again every RESEND_AFTER seconds while none answered, for CALL_TIMEOUT at most."""
+        futures = []
+        deadline = time.monotonic() + CALL_TIMEOUT
+        error = 'timed out'
+        while time.monotonic() < deadline and error == 'timed out':
+            futures.append(send())
+            resend_at = min(deadline, time.monotonic() + RESEND_AFTER)
+            while time.monotonic() < resend_at:
+                done = [future for future in futures if future.done()]
+                if done:
+                    response = done[0].result()
+                    if response is not None:
+                        return response
+                    error = done[0].exception()
+                    break
+                rclpy.spin_once(self.node.node, timeout_sec=0.05)
+        raise RuntimeError(
+            f"Exception while calling service of node '{self.node_name}': {error}")
 
     def list(self, prefixes=None):
-        return self._result(self.client.list_parameters(prefixes=prefixes)).result.names
+        return self._result(lambda: self.client.list_parameters(prefixes=prefixes)).result.names
 
     def get(self, names):
-        return self._result(self.client.get_parameters(names)).values
+        return self._result(lambda: self.client.get_parameters(names)).values
 
     def set(self, parameters):
-        return self._result(self.client.set_parameters(parameters)).results
+        return self._result(lambda: self.client.set_parameters(parameters)).results
 
     def describe(self, names):
-        return self._result(self.client.describe_parameters(names)).descriptors
+        return self._result(lambda: self.client.describe_parameters(names)).descriptors
 
 
 def value_and_label(pvalue):
