@@ -22,19 +22,23 @@ from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.integrator import step_time
 from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import jit
-from cyl_arm_smc.laws import control
+from cyl_arm_smc.laws import control_step
 from cyl_arm_smc.laws import ControllerConfig
+from cyl_arm_smc.laws import gain_ratios
 from cyl_arm_smc.laws import N_STATE
+from cyl_arm_smc.laws import tabulate_reference
 from cyl_arm_smc.reference import paper_reference
 
 
 @jit
-def _episode(genes, settings, reference, nominal, plant, disturbances, x0, period_ns,
+def _episode(genes, settings, desired, nominal, plant, disturbances, x0, period_ns,
              substeps, steps, delay, limit, traces):
     """One episode; returns (ISE, chattering, status, last step). τ below is the applied τ
-    (delayed, saturated), as SPEC 4.1's metrics use it. Fills traces (K, 5, 3) if it has
-    rows: per step [τ, s, e, q_d, q]."""
+    (delayed, saturated), as SPEC 4.1's metrics use it. `desired` is the reference tabulated
+    at the sample times (laws.tabulate_reference). Fills traces (K, 5, 3) if it has rows:
+    per step [τ, s, e, q_d, q]."""
     x = x0.copy()
+    ratios = gain_ratios(genes)
     state = np.zeros(N_STATE)
     out = np.zeros((5, 3))
     work = np.zeros((6, 6))
@@ -48,7 +52,7 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
     record = traces.shape[0] > 0
     for k in range(steps):
         t = (k * period_ns) / 1e9
-        control(t, x, genes, settings, reference, nominal, state, out)
+        control_step(t, x, genes, ratios, settings, desired[k], nominal, state, out)
         actuate(out[0], pending, delay, limit, applied)
         for i in range(3):
             squared_error += out[2, i] * out[2, i]
@@ -66,17 +70,17 @@ def _episode(genes, settings, reference, nominal, plant, disturbances, x0, perio
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', parallel=True)
-def _population(genes, settings, reference, nominal, plant, disturbances, x0, period_ns,
+def _population(genes, settings, desired, nominal, plant, disturbances, x0, period_ns,
                 substeps, steps, delay, limit, ise, status, last_step):
     no_traces = np.zeros((0, 5, 3))
     for n in numba.prange(genes.shape[0]):
         ise[n], _, status[n], last_step[n] = _episode(
-            genes[n], settings, reference, nominal, plant, disturbances, x0, period_ns,
+            genes[n], settings, desired, nominal, plant, disturbances, x0, period_ns,
             substeps, steps, delay, limit, no_traces)
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', parallel=True)
-def _plant_set(genes, settings, reference, nominal, plants, disturbances, x0, period_ns,
+def _plant_set(genes, settings, desired, nominal, plants, disturbances, x0, period_ns,
                substeps, steps, delay, limit, ise, chattering, status):
     """Every (individual, plant) pair as one independent episode, spread over the cores;
     settings has one row per individual (its own boundary layer)."""
@@ -85,8 +89,19 @@ def _plant_set(genes, settings, reference, nominal, plants, disturbances, x0, pe
     for pair in numba.prange(genes.shape[0] * n_plants):
         n, j = pair // n_plants, pair % n_plants
         ise[n, j], chattering[n, j], status[n, j], _ = _episode(
-            genes[n], settings[n], reference, nominal, plants[j], disturbances, x0,
+            genes[n], settings[n], desired, nominal, plants[j], disturbances, x0,
             period_ns, substeps, steps, delay, limit, no_traces)
+
+
+def _one_episode_chunks(parallel_function, *args):
+    """Run a prange kernel with chunks of one episode: a thread that is done takes the next,
+    so that episodes of unequal length (early divergence) leave no thread idle at the end.
+    (Set from Python: set inside the kernel, it would keep numba from caching it.)"""
+    previous = numba.set_parallel_chunksize(1)
+    try:
+        parallel_function(*args)
+    finally:
+        numba.set_parallel_chunksize(previous)
 
 
 @dataclass
@@ -141,9 +156,11 @@ class Twin:
         self.x0 = np.array(scenario.initial_state, dtype=float)
         self.delay = int(scenario.actuation_delay)
         self.limit = np.array(scenario.actuator_limit, dtype=float)
+        # The reference at every sample time, once: it is the same for every episode.
+        self.desired = tabulate_reference(self.reference, scenario.period_ns, scenario.steps)
 
     def _args(self, plant=None):
-        return (self.settings, self.reference, self.nominal,
+        return (self.settings, self.desired, self.nominal,
                 self.plant if plant is None else plant, self.disturbances, self.x0,
                 self.scenario.period_ns, self.scenario.substeps, self.scenario.steps,
                 self.delay, self.limit)
@@ -155,7 +172,7 @@ class Twin:
         genes = np.ascontiguousarray(population, dtype=float).reshape(-1, 9)
         n = genes.shape[0]
         ise, status, last_step = np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.int64)
-        _population(genes, *self._args(), ise, status, last_step)
+        _one_episode_chunks(_population, genes, *self._args(), ise, status, last_step)
         return np.where(status == RUNNING, ise, DIVERGED_FITNESS)
 
     def plant_set_objectives(self, population, boundary_layers=None):
@@ -177,9 +194,10 @@ class Twin:
         ise, chattering = np.zeros(shape), np.zeros(shape)
         status = np.zeros(shape, np.int64)
         s = self.scenario
-        _plant_set(genes, settings, self.reference, self.nominal, self.plant_arrays,
-                   self.disturbances, self.x0, s.period_ns, s.substeps, s.steps, self.delay,
-                   self.limit, ise, chattering, status)
+        _one_episode_chunks(_plant_set, genes, settings, self.desired, self.nominal,
+                            self.plant_arrays, self.disturbances, self.x0, s.period_ns,
+                            s.substeps, s.steps, self.delay, self.limit, ise, chattering,
+                            status)
         return PlantSetResult(ise=ise, chattering=chattering, diverged=status != RUNNING,
                               status=status)
 

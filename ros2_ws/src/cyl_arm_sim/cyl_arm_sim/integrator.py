@@ -83,12 +83,17 @@ def external_force(t, disturbances):
     return f0, f1, f2
 
 
-@jit
+# Inlined (numba IR) into the RK4 loop: a call per stage passed a dozen array structs and
+# kept the stage state in memory; inlined, `printed` is a constant and the dead branch goes.
+_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+
+
+@_inline
 def _derivative(x, tau, t, p, disturbances, k, row, det_sign, printed):
     """k[row] = [q̇, q̈] at (t, x); False where M is singular, q̈ is not finite, or det M has
-    left the sign `det_sign` of the episode's start. Compiled for each value of `printed`."""
-    numba.literally(printed)
-    f_ext = external_force(t, disturbances)
+    left the sign `det_sign` of the episode's start. `printed` is a constant (True: `paper`)."""
+    # No rows (most scenarios): f_ext = 0 exactly, as external_force would sum it.
+    f_ext = (0.0, 0.0, 0.0) if disturbances.shape[0] == 0 else external_force(t, disturbances)
     if printed:
         a0, a1, a2, det, ok = printed_acceleration(x, tau, f_ext, p)
         ok &= det * det_sign > 0.0
@@ -100,7 +105,7 @@ def _derivative(x, tau, t, p, disturbances, k, row, det_sign, printed):
     return ok
 
 
-@jit
+@_inline
 def _stage(x, k, row, factor, work):
     for i in range(6):
         work[4, i] = x[i] + factor * k[row, i]
@@ -115,7 +120,7 @@ def advance(x, tau, t0, dt, substeps, p, disturbances, work, det_sign):
     through a singular M). `det_sign` is the sign of det M at the episode's start.
     """
     # The model is chosen here, once per period, as a compile-time constant (`_derivative` is
-    # compiled for each value; the RK4 loop is inlined at both calls): a branch on the model
+    # inlined with the value; the RK4 loop is inlined at both calls): a branch on the model
     # in every stage, or a call to a separate RK4 function, made the `lagrange` twin episode
     # up to twice as slow.
     if p[MODEL] == PAPER:
@@ -123,7 +128,7 @@ def advance(x, tau, t0, dt, substeps, p, disturbances, work, det_sign):
     return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, False)
 
 
-@numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+@_inline
 def _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, printed):
     """The body of advance for one model (`printed`: a constant, True for `paper`)."""
     stage = work[4]

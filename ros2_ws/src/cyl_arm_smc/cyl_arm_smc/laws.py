@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from dataclasses import field
 import math
 
+import numba
 import numpy as np
 
 from cyl_arm_sim.model import jit
@@ -149,20 +150,53 @@ def control(t, x, genes, settings, reference, nominal, state, out):
     `nominal` the controller's model parameters (cyl_arm_sim.model), `state` the (5,) memory
     of the previous step (for ṡ); a time that goes back (an episode reset) clears it.
     """
+    desired = np.empty((3, 3))
+    for i in range(3):
+        desired[i, 0], desired[i, 1], desired[i, 2] = joint_reference(t, reference[i])
+    control_step(t, x, genes, gain_ratios(genes), settings, desired, nominal, state, out)
+
+
+@jit
+def gain_ratios(genes):
+    """[a_i/b_i, λ_i/b_i] of the three joints (6,): what `control_step` needs of the gains
+    besides a and b, computed once per gain set by the twin (per step by `control`)."""
+    ratios = np.empty(6)
+    for i in range(3):
+        ratios[i] = genes[2 * i] / genes[2 * i + 1]
+        ratios[3 + i] = genes[6 + i] / genes[2 * i + 1]
+    return ratios
+
+
+@jit
+def tabulate_reference(reference, period_ns, steps):
+    """(q_d, q̇_d, q̈_d) of each joint at t_k = k·Δ, k < steps: (steps, 3, 3), the values
+    `control` computes at those times (the twin tabulates them once per scenario)."""
+    table = np.empty((steps, 3, 3))
+    for k in range(steps):
+        t = (k * period_ns) / 1e9
+        for i in range(3):
+            table[k, i, 0], table[k, i, 1], table[k, i, 2] = joint_reference(t, reference[i])
+    return table
+
+
+@numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+def control_step(t, x, genes, ratios, settings, desired, nominal, state, out):
+    """`control` with the reference at t given as desired (3, 3) = per joint (q_d, q̇_d, q̈_d)
+    and the gains' ratios from `gain_ratios`: the arithmetic the node and the twin share."""
     has_prev = state[4] > 0.0 and t > state[3]
     dt = t - state[3]
     v = out[4]
     for i in range(3):
-        q_d, q_d_dot, q_d_ddot = joint_reference(t, reference[i])
-        a, b, lam = genes[2 * i], genes[2 * i + 1], genes[6 + i]
-        e = q_d - x[i]
-        e_dot = q_d_dot - x[3 + i]
+        a, b = genes[2 * i], genes[2 * i + 1]
+        e = desired[i, 0] - x[i]
+        e_dot = desired[i, 1] - x[3 + i]
         s = a * e + b * e_dot
         s_dot = (s - state[i]) / dt if has_prev else 0.0
-        v[i] = q_d_ddot + (a / b) * e_dot + (lam / b) * switching_term(s, s_dot, settings)
+        v[i] = (desired[i, 2] + ratios[i] * e_dot
+                + ratios[3 + i] * switching_term(s, s_dot, settings))
         out[1, i] = s
         out[2, i] = e
-        out[3, i] = q_d
+        out[3, i] = desired[i, 0]
         state[i] = s
     tau0, tau1, tau2 = rigid_body_torque(x, v, nominal)
     out[0, 0] = min(settings[4], max(-settings[4], tau0))
