@@ -2,9 +2,9 @@
  *
  * The same arithmetic as the numba kernels, in the same operation order, so that it gives the
  * same ISE (bench/run.py checks it to 1e-12 relative):
- *   control      cyl_arm_smc.laws.control with the `smc` sign law, computed torque on the
- *                nominal `lagrange` model (cyl_arm_sim.model.rigid_body_torque), the sine
- *                reference (cyl_arm_smc.reference.joint_reference)
+ *   control      cyl_arm_smc.laws.control_step with the `smc` sign law, computed torque on
+ *                the nominal `lagrange` model (cyl_arm_sim.model.rigid_body_torque), the
+ *                reference tabulated at the sample times (laws.tabulate_reference)
  *   advance      cyl_arm_sim.integrator.advance: RK4, zero-order hold over the control period,
  *                `substeps` steps, f_ext at every stage time (no rows: the scenarios measured)
  *   acceleration cyl_arm_sim.model.lagrange_acceleration: q̈ = M⁻¹(τ − f_ext − C q̇ − F − G)
@@ -12,7 +12,8 @@
  *   ISE          Δ·Σ_k Σ_i e_i(t_k)², summed in sample order
  * Parameters are packed as in PlantParams.as_array(): [m1, m2, m3, I1, g, Fv1, Fv2, Fv3,
  * model code]; only `lagrange` (code 0) is written here, the code is not read.
- * Built by bench/run.py with `gcc -O2 -shared -fPIC` and called through ctypes.
+ * Built by bench/run.py with `gcc -O3 -march=native -ffp-contract=off` (no fused multiply-add:
+ * the same roundings as the twin) and called through ctypes.
  */
 #include <math.h>
 #include <stdint.h>
@@ -79,34 +80,32 @@ static int advance(double *x, const double *tau, double dt, int64_t substeps,
 
 static inline double sign(double s) { return s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0); }
 
-/* One episode of the sign-law SMC: genes [c1..c6, λ1..λ3], reference rows [A, f, φ0, offset]
- * per joint (sine), nominal and plant parameters as above, |τ_i| limits (inf: none). Returns
- * the ISE; *status and *last_step as the twin's _episode. */
-double episode(const double *genes, const double *reference, const double *nominal,
+/* One episode of the sign-law SMC: genes [c1..c6, λ1..λ3], the reference tabulated at the
+ * sample times (steps × 3 × 3: per joint q_d, q̇_d, q̈_d, as the twin tabulates it once per
+ * scenario), nominal and plant parameters as above, |τ_i| limits (inf: none). Returns the
+ * ISE; *status and *last_step as the twin's _episode. The gains' ratios a/b and λ/b are
+ * computed once per episode, everything lives in registers or on the stack. */
+double episode(const double *genes, const double *desired, const double *nominal,
                const double *plant, const double *torque_limit, const double *x0,
                int64_t period_ns, int64_t substeps, int64_t steps, int64_t *status,
                int64_t *last_step) {
-    double x[6], tau[3], v[3];
+    double x[6], tau[3], v[3], a_over_b[3], lam_over_b[3];
     for (int i = 0; i < 6; i++) x[i] = x0[i];
+    for (int i = 0; i < 3; i++) {
+        a_over_b[i] = genes[2 * i] / genes[2 * i + 1];
+        lam_over_b[i] = genes[6 + i] / genes[2 * i + 1];
+    }
     double dt = (double)period_ns / 1e9;
     double squared_error = 0.0;
     for (int64_t k = 0; k < steps; k++) {
-        double t = (double)(k * period_ns) / 1e9;
+        const double *row = desired + 9 * k;
         double err[3];
         for (int i = 0; i < 3; i++) {
-            const double *row = reference + 4 * i;
-            double amplitude = row[0], frequency = row[1], phase = row[2], offset = row[3];
-            double w = 2.0 * M_PI * frequency;
-            double angle = w * t + phase;
-            double sn = sin(angle), cs = cos(angle);
-            double q_d = amplitude * sn + offset;
-            double q_d_dot = amplitude * w * cs;
-            double q_d_ddot = -amplitude * w * w * sn;
-            double a = genes[2 * i], b = genes[2 * i + 1], lam = genes[6 + i];
-            double e = q_d - x[i];
-            double e_dot = q_d_dot - x[3 + i];
+            double a = genes[2 * i], b = genes[2 * i + 1];
+            double e = row[3 * i] - x[i];
+            double e_dot = row[3 * i + 1] - x[3 + i];
             double s = a * e + b * e_dot;
-            v[i] = q_d_ddot + (a / b) * e_dot + (lam / b) * sign(s);
+            v[i] = row[3 * i + 2] + a_over_b[i] * e_dot + lam_over_b[i] * sign(s);
             err[i] = e;
         }
         double m3q3 = nominal[M3] * x[2];

@@ -1,7 +1,8 @@
 """Figures 1 and 2: the twin's episode cost against a compiled scalar C loop, and population
 throughput over 1 and 2 numba threads.
 
-The C loop (bench/episode.c) is compiled here with the machine's `gcc -O2` into a temporary
+The C loop (bench/episode.c) is compiled here with the machine's gcc (-O3 -march=native, no
+fp contraction, so that the roundings are the twin's) into a temporary
 directory and called through ctypes; it must give the twin's ISE to 1e-12 relative (checked
 before anything is timed). Twin and C calls alternate (ABBA order) so that each ratio compares
 two runs made a few milliseconds apart.
@@ -41,12 +42,13 @@ def gcc_version():
 
 
 class CLoop:
-    """bench/episode.c, compiled with gcc -O2 and loaded through ctypes."""
+    """bench/episode.c, compiled with gcc -O3 -march=native and loaded through ctypes."""
 
     def __init__(self):
         self.directory = tempfile.mkdtemp(prefix='cyl_arm_bench_c_')
         self.library_path = os.path.join(self.directory, 'episode.so')
-        self.command = ['gcc', '-O2', '-shared', '-fPIC', '-o', self.library_path,
+        self.command = ['gcc', '-O3', '-march=native', '-ffp-contract=off', '-shared', '-fPIC',
+                        '-o', self.library_path,
                         os.path.join(HERE, 'episode.c'), '-lm']
         subprocess.run(self.command, check=True)
         self.library = ctypes.CDLL(self.library_path)
@@ -61,11 +63,9 @@ class CLoop:
         scenario = twin.scenario
         if twin.disturbances.shape[0] or int(twin.settings[0]) != 0 or twin.settings[1] > 0.0:
             raise ValueError('the C loop has the sign law and no disturbance only')
-        if not np.all(twin.reference[:, 0] == 0):
-            raise ValueError('the C loop has the sine reference only')
         keep = {
             'genes': np.ascontiguousarray(genes, dtype=float),
-            'reference': np.ascontiguousarray(twin.reference[:, 1:]),
+            'reference': np.ascontiguousarray(twin.desired),
             'nominal': np.ascontiguousarray(twin.nominal),
             'plant': np.ascontiguousarray(twin.plant),
             'limit': np.ascontiguousarray(twin.settings[4:7]),
@@ -111,7 +111,7 @@ def episode_cost(c_loop, scenario_name, repeats):
     steps = twin.scenario.steps
     return stats.figure(
         f'twin episode, {scenario_name} ({steps} steps)', 'ms/episode',
-        [t * 1e3 for t in twin_times], 'C scalar loop (gcc -O2)', [t * 1e3 for t in c_times],
+        [t * 1e3 for t in twin_times], 'C scalar loop (gcc -O3)', [t * 1e3 for t in c_times],
         target=2.0, gains='table2' if genes.tolist() == list(TABLE2) else 'conventional_smc',
         ise_check=check, ns_per_step_twin=stats.summary([t / steps * 1e9 for t in twin_times]),
         ns_per_step_c=stats.summary([t / steps * 1e9 for t in c_times]), numba_threads=1)

@@ -5,9 +5,9 @@ joined by veth links to a bridge on the optimizer host, in a private subnet that
 inside them (nothing is added to the machine's own network). Discovery is configured as on
 real hosts with ROS 2 Jazzy: ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (multicast on the link),
 with DDS over UDP only (FASTDDS_BUILTIN_TRANSPORTS=UDPv4: shared memory would bypass the
-links, since the "hosts" share one kernel). Each worker host runs `sim` + `smc` under its own
-namespace (/h1, /h2); the optimizer attaches to them (spawn_workers:=false). Needs root and
-iproute2 (`ip netns`); skipped with the reason otherwise.
+links, since the "hosts" share one kernel). Each worker host runs the `worker` executable
+(`sim` + `smc`) under its own namespace (/h1, /h2); the optimizer attaches to them
+(spawn_workers:=false). Needs root and iproute2 (`ip netns`); skipped with the reason otherwise.
 """
 
 import json
@@ -102,13 +102,11 @@ def hosts(processes):
 
 
 def start_worker(processes, hosts, host, namespace):
-    remap = ['--ros-args', '-r', f'__ns:={namespace}']
-    for command in ([executable('cyl_arm_sim', 'sim'), *remap, '-p', 'scenario:=1khz_quick',
-                     '-p', 'mode:=lockstep', '-p', 'autostart:=false'],
-                    [executable('cyl_arm_smc', 'smc'), *remap,
-                     '-p', 'publish_diagnostics:=false']):
-        processes.start(hosts.inside(host, command), env=hosts.env(),
-                        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+    """The worker executable on `host`, as a user starts it on another machine."""
+    command = [executable('cyl_arm_ga', 'worker'), '--ros-args', '-r', f'__ns:={namespace}',
+               '-p', 'scenario:=1khz_quick']
+    processes.start(hosts.inside(host, command), env=hosts.env(), stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL)
 
 
 def _p(parameters):

@@ -23,6 +23,7 @@ setup(
             'optimizer = cyl_arm_ga.optimizer_node:main',
             'evaluate = cyl_arm_ga.evaluate:main',
             'compare = cyl_arm_ga.compare:main',
+            'worker = cyl_arm_ga.worker:main',
             'realtime_check = cyl_arm_ga.realtime_check:main',
         ],
     },

@@ -91,6 +91,7 @@ class OptimizationRun:
         self.bag = None
         self.recorder = None
         self.episodes_recorded = 0
+        self.timing = {}
 
     # -- resources -------------------------------------------------------------------------
     def open(self):
@@ -151,6 +152,7 @@ class OptimizationRun:
             self.pool.wait_ready()
             if self.bag is not None and s['record'] == 'all':
                 self._start_recorder()
+        search_started = time.monotonic()
         self.out(f'cyl_arm optimizer: scenario {self.scenario.name}, law {s["law"]}, '
                  f'evaluation {s["evaluation"]}, seed {s["seed"]}, run directory '
                  f'{self.directory.path}')
@@ -169,9 +171,14 @@ class OptimizationRun:
                 'elapsed_s': elapsed, 'verified': self.verified})
             self.directory.write_history(ga.history)
         self.out(f'ga stopped because {ga.message}.')
+        # Where the seconds of this session went, for the closing lines (summary).
+        self.timing = {'workers_ready_s': search_started - started,
+                       'search_s': time.monotonic() - search_started}
         final = None
         if s['verify'] != 'none' or s['record'] != 'none':
+            verify_started = time.monotonic()
             final = self.verify(ga.best_x, record=True)
+            self.timing['verification_s'] = time.monotonic() - verify_started
         wall = self.elapsed_before + time.monotonic() - started
         return self.write_results(wall, final)
 
@@ -227,8 +234,11 @@ class OptimizationRun:
         (ros,) = self.pool.evaluate([config], publish_diagnostics=record,
                                     on_episode=self._mark_episode if recording else None,
                                     on_spin=self.recorder.drain if recording else None)
+        drain_started = time.monotonic()
         if record and self.recorder is not None:
             self.recorder.drain_until_quiet()
+        self.timing['recording_drain_s'] = time.monotonic() - drain_started
+        self.timing['recorded'] = recording
         twin = self.twin.episode(config.genes)
         check = {'gains': genes_dict(config.genes), 'ros_fitness': ros.fitness,
                  'twin_fitness': twin.fitness, 'max_relative_difference': 0.0}
@@ -297,6 +307,7 @@ class OptimizationRun:
                        'diverged': table2_episode.diverged},
             'verification': self.verified,
             'worker_replacements': self.pool.replacements if self.pool else 0,
+            'timing': self.timing,
         }
         self.directory.write_json('result.json', result)
         self.directory.write_best_gains(

@@ -253,6 +253,7 @@ def summary(result, directory):
               f'Table 2 {table2_ise}',
               f'  {result["message"]} {result["generations"]} generations, '
               f'{result["evaluations"]} evaluations, {result["wall_time_s"]:.1f} s',
+              *timing_lines(result),
               f'Run directory: {directory}',
               '  result.json, history.csv, best_gains.yaml, checkpoint.json'
               + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else '')]
@@ -262,6 +263,27 @@ def summary(result, directory):
     if os.path.isdir(os.path.join(directory, 'bag')):
         lines.append(f'  ros2 bag info {os.path.join(directory, "bag")}')
     return '\n'.join(lines)
+
+
+def timing_lines(result):
+    """Where the run's seconds went and what the verification over ROS found."""
+    timing = result.get('timing') or {}
+    if 'search_s' not in timing:
+        return []
+    parts = [f'search {timing["search_s"]:.1f} s']
+    if timing.get('workers_ready_s', 0.0) >= 0.05:
+        parts.insert(0, f'workers ready {timing["workers_ready_s"]:.1f} s')
+    if 'verification_s' in timing:
+        what = 'verified and recorded episode' if timing.get('recorded') else 'verification'
+        parts.append(f'{what} over ROS {timing["verification_s"]:.1f} s')
+        if timing.get('recorded'):
+            parts[-1] += f' (bag drained {timing["recording_drain_s"]:.2f} s after it)'
+    lines = ['  Time: ' + ', '.join(parts)]
+    for check in result.get('verification', [])[-1:]:
+        lines.append(f'  Verified over ROS (lockstep): fitness {check["ros_fitness"]:.10g}, '
+                     f'twin {check["twin_fitness"]:.10g}, largest relative difference of the '
+                     f'metrics {check["max_relative_difference"]:.2g}')
+    return lines
 
 
 def make_run(node, executor, settings, out):

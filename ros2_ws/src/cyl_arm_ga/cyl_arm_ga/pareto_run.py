@@ -108,7 +108,7 @@ class ParetoRun:
         return check
 
     def run(self):
-        started = time.monotonic()
+        started = self.search_started = time.monotonic()
         p, limit = self.pareto, self.tuning.chattering_limit
         self.out(f'cyl_arm optimizer: objective pareto, scenario {p.scenario}, {p.plants} '
                  f'tuning plants (seed {p.plant_seed}), chattering_limit {limit:.4g}, '
@@ -168,6 +168,8 @@ class ParetoRun:
             'hypervolume': row['hypervolume']})
 
     def write_results(self, wall):
+        timing = {'search_s': time.monotonic() - self.search_started}
+        figure_started = time.monotonic()
         result = self.tuning.result()
         self.directory.write_rows('front.csv', front_fields(result), front_rows(result))
         p = self.pareto
@@ -175,9 +177,14 @@ class ParetoRun:
                  f'NSGA-II seed {p.seed}')
         front_figure(result.front_f, result.chosen, result.presets, result.chattering_limit,
                      title, self.directory.file('front.png'))
+        timing['front_s'] = time.monotonic() - figure_started
         if self.pool is not None and result.chosen_config is not None:
+            self.pool.wait_ready()  # started with the search: its start is not the episode's
+            verify_started = time.monotonic()
             self.verification = self.verify(result.chosen_config)
+            timing['verification_s'] = time.monotonic() - verify_started
         summary = result_summary(result, p, wall)
+        summary['timing'] = timing
         summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)
         if result.chosen_config is not None:
@@ -247,6 +254,18 @@ def gains_header(summary):
             f'ros2 run cyl_arm_smc smc --ros-args --params-file best_gains.yaml')
 
 
+def pareto_timing_lines(result):
+    """The search's and the verification's seconds (this objective records no bag)."""
+    timing = result.get('timing') or {}
+    if 'search_s' not in timing:
+        return []
+    line = (f'  Time: search {timing["search_s"]:.1f} s (twin, plant set), front and '
+            f'presets {timing["front_s"]:.1f} s')
+    if 'verification_s' in timing:
+        line += f', verification over ROS {timing["verification_s"]:.1f} s'
+    return [line + '; no bag recorded (objective pareto)']
+
+
 def pareto_summary(result, directory):
     """What a pareto run ends with: the chosen point next to the presets, and where to look."""
     lines = ['', f'Tuned for deployment ({result["scenario"]}: one-period actuation delay, '
@@ -262,6 +281,7 @@ def pareto_summary(result, directory):
     lines += [f'  {result["message"]} {result["generations"]} generations, '
               f'{result["evaluations"]} gain sets ({result["episodes"]} episodes), '
               f'{result["wall_time_s"]:.1f} s',
+              *pareto_timing_lines(result),
               f'Run directory: {directory}',
               '  result.json, front.csv, front.png, history.csv, best_gains.yaml, '
               'checkpoint.json']

@@ -1,0 +1,24 @@
+"""The `worker` executable's command line (its run over the network: tests/test_hosts.py)."""
+
+import pytest
+
+from cyl_arm_ga.worker import parse
+
+
+def test_namespace_and_scenario_from_ros_arguments():
+    args = parse(['--ros-args', '-r', '__ns:=/w1', '-p', 'scenario:=1khz_quick'])
+    assert (args.namespace, args.scenario) == ('/w1', '1khz_quick')
+
+
+def test_own_options_and_the_default_scenario():
+    args = parse(['--namespace', '/h2'])
+    assert (args.namespace, args.scenario) == ('/h2', '1khz')
+
+
+@pytest.mark.parametrize('argv, problem', [
+    ([], 'needs a namespace'), (['--namespace', 'w1'], 'needs a namespace'),
+    (['--namespace', '/w1', '--scenario', 'nope'], "unknown scenario 'nope'")])
+def test_bad_command_lines_are_refused_with_the_reason(argv, problem, capsys):
+    with pytest.raises(SystemExit):
+        parse(argv)
+    assert problem in capsys.readouterr().err
