@@ -43,6 +43,7 @@ def _episode(genes, settings, desired, nominal, plant, disturbances, x0, period_
     out = np.zeros((5, 3))
     work = np.zeros((6, 6))
     pending = np.zeros(3)
+    command = np.zeros(3)
     applied = np.zeros(3)
     previous = np.zeros(3)
     det_sign = inertia_det_sign(x, plant)
@@ -52,8 +53,10 @@ def _episode(genes, settings, desired, nominal, plant, disturbances, x0, period_
     record = traces.shape[0] > 0
     for k in range(steps):
         t = (k * period_ns) / 1e9
-        control_step(t, x, genes, ratios, settings, desired[k], nominal, state, out)
-        actuate(out[0], pending, delay, limit, applied)
+        control_step(t, x, genes, ratios, settings, desired, k, nominal, state, out)
+        for i in range(3):
+            command[i] = out[0, i]  # copied: a view out[0] costs a reference count a step
+        actuate(command, pending, delay, limit, applied)
         for i in range(3):
             squared_error += out[2, i] * out[2, i]
             if k > 0:

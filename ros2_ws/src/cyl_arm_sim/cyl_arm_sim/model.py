@@ -339,16 +339,22 @@ def rigid_body_torque(x, qdd, p):
     """M q̈ + C q̇ + G at the state x = [q, q̇], written out (no friction): the computed-torque
     term of the controller's nominal model. Returns a 3-tuple; equals inverse_dynamics with
     Fv = 0."""
+    return rigid_body_torque_of(x, qdd[0], qdd[1], qdd[2], p)
+
+
+@jit
+def rigid_body_torque_of(x, qdd0, qdd1, qdd2, p):
+    """rigid_body_torque with q̈ given as three numbers (no array view in the control loop)."""
     if p[MODEL] == PAPER:
         m11, m13, m31, m33 = _printed_inertia(x[0], x[2], p)
         row0, row2 = _printed_velocity_terms(x[0], x[2], x[3], x[5], p)
-        return (m11 * qdd[0] + m13 * qdd[2] + row0,
-                p[M3] * qdd[1] + (p[M2] + p[M3]) * p[GRAVITY],
-                m31 * qdd[0] + m33 * qdd[2] + row2)
+        return (m11 * qdd0 + m13 * qdd2 + row0,
+                p[M3] * qdd1 + (p[M2] + p[M3]) * p[GRAVITY],
+                m31 * qdd0 + m33 * qdd2 + row2)
     m3q3 = p[M3] * x[2]
-    tau0 = (p[I1] + m3q3 * x[2]) * qdd[0] + 2.0 * m3q3 * x[5] * x[3]
-    tau1 = (p[M2] + p[M3]) * qdd[1] + (p[M2] + p[M3]) * p[GRAVITY]
-    tau2 = p[M3] * qdd[2] - m3q3 * x[3] * x[3]
+    tau0 = (p[I1] + m3q3 * x[2]) * qdd0 + 2.0 * m3q3 * x[5] * x[3]
+    tau1 = (p[M2] + p[M3]) * qdd1 + (p[M2] + p[M3]) * p[GRAVITY]
+    tau2 = p[M3] * qdd2 - m3q3 * x[3] * x[3]
     return tau0, tau1, tau2
 
 

@@ -25,7 +25,7 @@ import numba
 import numpy as np
 
 from cyl_arm_sim.model import jit
-from cyl_arm_sim.model import rigid_body_torque
+from cyl_arm_sim.model import rigid_body_torque_of
 from cyl_arm_smc.reference import joint_reference
 
 
@@ -150,10 +150,10 @@ def control(t, x, genes, settings, reference, nominal, state, out):
     `nominal` the controller's model parameters (cyl_arm_sim.model), `state` the (5,) memory
     of the previous step (for ṡ); a time that goes back (an episode reset) clears it.
     """
-    desired = np.empty((3, 3))
+    desired = np.empty((1, 3, 3))
     for i in range(3):
-        desired[i, 0], desired[i, 1], desired[i, 2] = joint_reference(t, reference[i])
-    control_step(t, x, genes, gain_ratios(genes), settings, desired, nominal, state, out)
+        desired[0, i, 0], desired[0, i, 1], desired[0, i, 2] = joint_reference(t, reference[i])
+    control_step(t, x, genes, gain_ratios(genes), settings, desired, 0, nominal, state, out)
 
 
 @jit
@@ -180,25 +180,26 @@ def tabulate_reference(reference, period_ns, steps):
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
-def control_step(t, x, genes, ratios, settings, desired, nominal, state, out):
-    """`control` with the reference at t given as desired (3, 3) = per joint (q_d, q̇_d, q̈_d)
-    and the gains' ratios from `gain_ratios`: the arithmetic the node and the twin share."""
+def control_step(t, x, genes, ratios, settings, desired, k, nominal, state, out):
+    """`control` with the reference at t given as desired[k] (3, 3) = per joint (q_d, q̇_d,
+    q̈_d) of a table (`tabulate_reference`) and the gains' ratios from `gain_ratios`: the
+    arithmetic the node and the twin share. No array view is made: in the twin's loop each
+    one cost a reference-count update per step."""
     has_prev = state[4] > 0.0 and t > state[3]
     dt = t - state[3]
-    v = out[4]
     for i in range(3):
         a, b = genes[2 * i], genes[2 * i + 1]
-        e = desired[i, 0] - x[i]
-        e_dot = desired[i, 1] - x[3 + i]
+        e = desired[k, i, 0] - x[i]
+        e_dot = desired[k, i, 1] - x[3 + i]
         s = a * e + b * e_dot
         s_dot = (s - state[i]) / dt if has_prev else 0.0
-        v[i] = (desired[i, 2] + ratios[i] * e_dot
-                + ratios[3 + i] * switching_term(s, s_dot, settings))
+        out[4, i] = (desired[k, i, 2] + ratios[i] * e_dot
+                     + ratios[3 + i] * switching_term(s, s_dot, settings))
         out[1, i] = s
         out[2, i] = e
-        out[3, i] = desired[i, 0]
+        out[3, i] = desired[k, i, 0]
         state[i] = s
-    tau0, tau1, tau2 = rigid_body_torque(x, v, nominal)
+    tau0, tau1, tau2 = rigid_body_torque_of(x, out[4, 0], out[4, 1], out[4, 2], nominal)
     out[0, 0] = min(settings[4], max(-settings[4], tau0))
     out[0, 1] = min(settings[5], max(-settings[5], tau1))
     out[0, 2] = min(settings[6], max(-settings[6], tau2))
