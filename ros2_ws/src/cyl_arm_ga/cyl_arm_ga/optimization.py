@@ -109,6 +109,7 @@ class OptimizationRun:
         self.bag = None
         self.recorder = None
         self.episodes_recorded = 0
+        self.timing = {}
 
     # -- resources -------------------------------------------------------------------------
     def open(self):
@@ -169,6 +170,7 @@ class OptimizationRun:
             self.pool.wait_ready()
             if self.bag is not None and s['record'] == 'all':
                 self._start_recorder()
+        search_started = time.monotonic()
         self.out(f'cyl_arm optimizer: scenario {self.scenario.name}, law {s["law"]}, '
                  f'evaluation {s["evaluation"]}, seed {s["seed"]}, run directory '
                  f'{self.directory.path}')
@@ -187,9 +189,14 @@ class OptimizationRun:
                 'elapsed_s': elapsed, 'verified': self.verified})
             self.directory.write_history(ga.history)
         self.out(f'ga stopped because {ga.message}.')
+        # Where the seconds of this session went, for the closing lines (summary).
+        self.timing = {'workers_ready_s': search_started - started,
+                       'search_s': time.monotonic() - search_started}
         final = None
         if s['verify'] != 'none' or s['record'] != 'none':
+            verify_started = time.monotonic()
             final = self.verify(ga.best_x, record=True)
+            self.timing['verification_s'] = time.monotonic() - verify_started
         wall = self.elapsed_before + time.monotonic() - started
         return self.write_results(wall, final)
 
@@ -244,8 +251,11 @@ class OptimizationRun:
         (ros,) = self.pool.evaluate([config], publish_diagnostics=record,
                                     on_episode=self._mark_episode if recording else None,
                                     on_spin=self.recorder.drain if recording else None)
+        drain_started = time.monotonic()
         if record and self.recorder is not None:
             self.recorder.drain_until_quiet()
+        self.timing['recording_drain_s'] = time.monotonic() - drain_started
+        self.timing['recorded'] = recording
         twin = self.twin.episode(config.genes)
         check = {'gains': genes_dict(config.genes), 'ros_fitness': ros.fitness,
                  'twin_fitness': twin.fitness, 'max_relative_difference': 0.0}
@@ -314,6 +324,7 @@ class OptimizationRun:
                        'diverged': table2_episode.diverged},
             'verification': self.verified,
             'worker_replacements': self.pool.replacements if self.pool else 0,
+            'timing': self.timing,
         }
         self.directory.write_json('result.json', result)
         self.directory.write_best_gains(
@@ -323,3 +334,24 @@ class OptimizationRun:
                              'ros2 run cyl_arm_smc smc --ros-args --params-file '
                              'best_gains.yaml']))
         return result
+
+
+def timing_lines(result):
+    """Where the run's seconds went and what the verification over ROS found."""
+    timing = result.get('timing') or {}
+    if 'search_s' not in timing:
+        return []
+    parts = [f'search {timing["search_s"]:.1f} s']
+    if timing.get('workers_ready_s', 0.0) >= 0.05:
+        parts.insert(0, f'workers ready {timing["workers_ready_s"]:.1f} s')
+    if 'verification_s' in timing:
+        what = 'verified and recorded episode' if timing.get('recorded') else 'verification'
+        parts.append(f'{what} over ROS {timing["verification_s"]:.1f} s')
+        if timing.get('recorded'):
+            parts[-1] += f' (bag drained {timing["recording_drain_s"]:.2f} s after it)'
+    lines = ['  Time: ' + ', '.join(parts)]
+    for check in result.get('verification', [])[-1:]:
+        lines.append(f'  Verified over ROS (lockstep): fitness {check["ros_fitness"]:.10g}, '
+                     f'twin {check["twin_fitness"]:.10g}, largest relative difference of the '
+                     f'metrics {check["max_relative_difference"]:.2g}')
+    return lines

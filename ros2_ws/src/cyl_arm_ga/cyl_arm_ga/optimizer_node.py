@@ -30,6 +30,7 @@ from std_msgs.msg import String
 from cyl_arm_ga.ga import GAOptions
 from cyl_arm_ga.optimization import deployment_warning
 from cyl_arm_ga.optimization import OptimizationRun
+from cyl_arm_ga.optimization import timing_lines
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
 from cyl_arm_ga.pareto import DEFAULT_POPULATION
@@ -296,6 +297,7 @@ def summary(result, directory):
               f'Table 2 {table2_ise}',
               f'  {result["message"]} {result["generations"]} generations, '
               f'{result["evaluations"]} evaluations, {result["wall_time_s"]:.1f} s',
+              *timing_lines(result),
               f'Run directory: {directory}',
               '  result.json, history.csv, best_gains.yaml, checkpoint.json'
               + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else '')]
