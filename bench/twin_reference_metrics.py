@@ -2,7 +2,7 @@
 reference that cyl_arm_ga/test/test_twin_reference.py holds the compiled kernels to (1e-12
 relative). Run it only from a commit whose kernels are the reference; it records the commit.
 
-    python tools/twin_reference_metrics.py ros2_ws/src/cyl_arm_ga/test/data/twin_reference.json
+    python bench/twin_reference_metrics.py ros2_ws/src/cyl_arm_ga/test/data/twin_reference.json
 """
 
 import json
@@ -59,7 +59,7 @@ def plant_set_rows():
 def main(path):
     commit = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True,
                             check=True).stdout.strip()
-    document = {'provenance': f'tools/twin_reference_metrics.py at commit {commit}, before '
+    document = {'provenance': f'bench/twin_reference_metrics.py at commit {commit}, before '
                               'the kernels of issue 18 were changed',
                 'rows': reference_rows(), 'plant_set_rows': plant_set_rows()}
     with open(path, 'w') as stream:
