@@ -107,11 +107,12 @@ def main(argv=None):
         serve(server, args.timeout)
     except KeyboardInterrupt:
         pass
-    finally:
-        server.server_close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    server.server_close()
+    # End without tearing the node down: Fast DDS 2.14 was seen to hang for good in
+    # destroy_publisher (a timer's unregister waiting on its event thread), and a hung daemon
+    # keeps its shared-memory ports locked, which makes every new DDS participant on the host
+    # print "Failed init_port" on stdout. The exit releases them; peers see the node go.
+    os._exit(0)
 
 
 if __name__ == '__main__':
