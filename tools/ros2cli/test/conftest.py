@@ -69,6 +69,28 @@ def endpoints_missing_in_daemon(nodes, absent=()):
     return missing
 
 
+LEASE_TIMEOUT = 60.0  # seconds for a node ended without a clean shutdown to leave the graph
+
+
+def wait_for_daemon_to_forget_others(nodes):
+    """Until the daemon lists no visible node but `nodes`: a node an earlier test ended
+    without a clean shutdown (a killed recorder) stays in the graph until its lease ends."""
+    own = {node.get_fully_qualified_name() for node in nodes}
+    deadline = time.monotonic() + LEASE_TIMEOUT
+    while True:
+        with daemon.DaemonNode() as graph:
+            others = sorted(ns.rstrip('/') + '/' + name
+                            for name, ns in graph.get_node_names_and_namespaces()
+                            if not name.startswith('_')
+                            and ns.rstrip('/') + '/' + name not in own)
+        if not others:
+            return
+        assert time.monotonic() < deadline, (
+            f'nodes of earlier tests still in the daemon\'s graph after {LEASE_TIMEOUT:g} s: '
+            f'{others}')
+        time.sleep(0.1)
+
+
 def wait_for_daemon(nodes, absent=()):
     deadline = time.monotonic() + DAEMON_GRAPH_TIMEOUT
     while missing := endpoints_missing_in_daemon(nodes, absent):
@@ -112,6 +134,7 @@ class Graph:
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         self._thread.start()
         wait_for_daemon(self._nodes)
+        wait_for_daemon_to_forget_others(self._nodes)
 
     def add(self, name, **kwargs):
         """One more test node (e.g. in a namespace), spun with the others."""

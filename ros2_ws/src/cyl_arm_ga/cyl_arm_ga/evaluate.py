@@ -13,7 +13,6 @@ Bad arguments exit with code 2 and a message naming the problem.
 """
 
 import argparse
-import os
 import statistics
 import sys
 import time
@@ -173,18 +172,7 @@ def run_ros(scenario, config, repeat, namespace, plants=None):
         rclpy.try_shutdown()
 
 
-def _stdout_for_json_only():
-    """The real stdout, kept for the JSON, with fd 1 sent to stderr from now on: Fast DDS
-    writes its errors (e.g. a shared-memory port left locked by a killed process) to stdout,
-    and they must not mix into the JSON that scripts read."""
-    sys.stdout.flush()
-    json_out = os.fdopen(os.dup(1), 'w')
-    os.dup2(2, 1)
-    return json_out
-
-
 def main(argv=None):
-    json_out = sys.stdout
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.repeat < 1:
@@ -202,7 +190,6 @@ def main(argv=None):
                          else (run_twin_plants(scenario, config, plants), None))
     else:
         from cyl_arm_ga.ros_evaluation import NoWorkers
-        json_out = _stdout_for_json_only()
         try:
             episode, wall = run_ros(scenario, config, args.repeat, args.namespace, plants)
         except NoWorkers as error:
@@ -220,7 +207,7 @@ def main(argv=None):
     else:
         report.update({'plant_seed': args.plants[0], 'plants': args.plants[1],
                        **plant_report(episode, plants)})
-    print(dumps(report, indent=2), file=json_out)
+    print(dumps(report, indent=2))
     return 0
 
 
