@@ -25,15 +25,17 @@ def add_arguments(parser):
 
 def main(args):
     pattern = re.compile(args.filter[0]) if args.filter else None
-    # a named node is polled for; the whole graph needs the discovery spin
-    with graph.DirectNode(args, spin_time=0.0 if args.node_name else None) as node:
+    if not args.node_name:
+        # as ros2param: the nodes come from the daemon's graph (a command's own node may
+        # not have discovered them yet), the parameter calls from the command's own node
+        with graph.graph_node(args) as node:
+            targets = sorted(graph.node_names(node, args.include_hidden_nodes))
+    with graph.DirectNode(args, spin_time=0.0) as node:
         if args.node_name:
             node_name = params.find_node(node, args)
             if node_name is None:
                 return 'Node not found'
             targets = [node_name]
-        else:
-            targets = sorted(graph.node_names(node, args.include_hidden_nodes))
         for node_name in targets:
             client = params.ParameterClient(node, node_name)
             names = sorted(client.list(prefixes=args.param_prefixes))
