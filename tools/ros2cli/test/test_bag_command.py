@@ -19,6 +19,9 @@ from mcap_ros2.reader import read_ros2_messages
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
@@ -33,6 +36,8 @@ JOINTS = '/joint_states'
 COMMANDS = '/effort_controller/commands'
 TYPES = {JOINTS: 'sensor_msgs/msg/JointState', COMMANDS: 'std_msgs/msg/Float64MultiArray'}
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+HISTORY_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def joint_state(i):
@@ -145,8 +150,10 @@ class Listener:
     def __init__(self, context):
         self.node = rclpy.create_node('listener', context=context)
         self.received = {JOINTS: [], COMMANDS: []}
-        self.node.create_subscription(JointState, JOINTS, self.joints_callback, 100)
-        self.node.create_subscription(Float64MultiArray, COMMANDS, self.commands_callback, 100)
+        # transient local, as the player's overridden offer (see play)
+        self.node.create_subscription(JointState, JOINTS, self.joints_callback, HISTORY_QOS)
+        self.node.create_subscription(Float64MultiArray, COMMANDS, self.commands_callback,
+                                      HISTORY_QOS)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -176,16 +183,25 @@ def play(processes, ros_context, wait_until, bag, expected, *options, timeout=30
 
     Discovery between two processes can take seconds on a loaded machine, so the player
     starts paused and SPACE (its keyboard control, on stdin) resumes it once the listener
-    sees its publishers. Returns the listener (once it has `expected` messages or 5 s after
-    the player ended), the system time (ns) just before resuming and the seconds from
-    resuming to the end of the player.
+    sees its publishers. The player's publishers may match the listener a moment later than
+    the listener matches them (nothing here can see that side), so, as rosbag2's own
+    end-to-end tests do, both sides are transient local with a history longer than the bag:
+    what goes out before that match is delivered when it happens, with its publish time.
+    Returns the listener (once it has `expected` messages or 5 s after the player ended), the
+    system time (ns) just before resuming and the seconds from resuming to the end of the
+    player.
     """
+    overrides = bag.parent / f'{bag.name}_qos.yaml'
+    overrides.write_text(''.join(
+        f'{topic}:\n  depth: {HISTORY_QOS.depth}\n  durability: transient_local\n'
+        for topic in TYPES))
     listener = Listener(ros_context)
     try:
-        player = processes.start([ROS2, 'bag', 'play', str(bag), '--start-paused', *options],
+        player = processes.start([ROS2, 'bag', 'play', str(bag), '--start-paused',
+                                  '--qos-profile-overrides-path', str(overrides), *options],
                                  stdin=subprocess.PIPE)
-        assert wait_until(lambda: all(listener.node.count_publishers(t) for t in TYPES), 20)
-        time.sleep(0.5)  # the player's side of the match
+        assert wait_until(lambda: all(listener.node.count_publishers(t) for t in TYPES), 20), \
+            'the listener did not discover the player\'s publishers'
         began, resumed_at = time.monotonic(), time.time_ns()
         player.stdin.write(' ')
         player.stdin.flush()
@@ -233,7 +249,10 @@ def test_record_is_read_by_rosbags_and_mcap_ros2_and_info(tmp_path, processes, t
     assert lines[1] == 'Files:             live_0.mcap'
     assert re.fullmatch(r'Bag size:          \d+\.\d KiB', lines[2])
     assert lines[3:5] == ['Storage id:        mcap', 'ROS Distro:        jazzy']
-    assert re.fullmatch(r'Duration:          [12]\.\d{9}s', lines[5])
+    with RosbagsReader(bag) as reader:  # the span of the receive times rosbags reads
+        stamps = [stamp for _, stamp, _ in reader.messages()]
+    span = max(stamps) - min(stamps)
+    assert lines[5] == f'Duration:          {span // 10**9}.{span % 10**9:09d}s'
     stamp = r'[A-Z][a-z]{2} [ \d]\d \d{4} \d\d:\d\d:\d\d\.\d{9} \(\d+\.\d{9}\)'
     assert re.fullmatch('Start:             ' + stamp, lines[6])
     assert re.fullmatch('End:               ' + stamp, lines[7])
@@ -311,3 +330,28 @@ def test_split_by_size_plays_back_whole(tmp_path, processes, talker, ros_context
                        sum(len(indices) for indices in found.values()))
     for topic in TYPES:
         assert listener.indices(topic) == found[topic]
+
+
+def test_play_refuses_bad_input_with_one_line(tmp_path, ros2):
+    with BagWriter(tmp_path / 'short') as bag:
+        bag.write_message(JOINTS, joint_state(0), 1_000_000_000)
+    overrides = tmp_path / 'qos.yaml'
+    cases = {
+        'durability: forever': "[ERROR] [ros2bag]: '{}': invalid QoS of topic "
+                               "'/joint_states': unknown QoS policy value 'forever'",
+        '[1, 2': "[ERROR] [ros2bag]: '{}' is not YAML",
+        '- depth: 3': "[ERROR] [ros2bag]: '{}' is not a map of topic names to QoS policies",
+    }
+    for entry, expected in cases.items():
+        text = f'{JOINTS}:\n  {entry}\n' if entry.startswith('durability') else entry + '\n'
+        overrides.write_text(text)
+        refused = ros2('bag', 'play', str(tmp_path / 'short'),
+                       '--qos-profile-overrides-path', str(overrides))
+        assert refused.returncode == 1, refused
+        assert refused.stderr.startswith(expected.format(overrides)), refused.stderr
+        assert len(refused.stderr.strip().splitlines()) == 1, refused
+    missing = ros2('bag', 'play', str(tmp_path / 'short'),
+                   '--qos-profile-overrides-path', str(tmp_path / 'absent.yaml'))
+    assert missing.returncode == 1 and 'absent.yaml' in missing.stderr, missing
+    rate = ros2('bag', 'play', str(tmp_path / 'short'), '--rate', '0')
+    assert (rate.returncode, rate.stderr) == (1, 'Invalid rate: must be positive\n'), rate

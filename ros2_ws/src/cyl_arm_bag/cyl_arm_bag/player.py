@@ -22,11 +22,13 @@ class Player:
 
     `topics`: only these topics; `remap`: {recorded name: published name};
     `start_offset` (s) skips the start of the bag; `delay` (s) waits before each pass;
-    `start_paused` waits for `resume()` (or `toggle_paused()`) before the first message.
+    `start_paused` waits for `resume()` (or `toggle_paused()`) before the first message;
+    `qos_overrides`: {recorded topic name: profile dict} offered instead of the recorded QoS.
     """
 
     def __init__(self, node, reader, rate=1.0, loop=False, topics=None, start_offset=0.0,
-                 delay=0.0, clock_hz=None, remap=None, start_paused=False):
+                 delay=0.0, clock_hz=None, remap=None, start_paused=False,
+                 qos_overrides=None):
         if rate <= 0:
             raise ValueError('rate must be positive')
         self._node = node
@@ -47,7 +49,8 @@ class Player:
             if topics is not None and topic.name not in topics:
                 continue
             message_class = definitions.message_class(topic.type)
-            offer = qos_format.offer_for_recorded(topic.offered_qos_profiles)
+            offer = (qos_overrides or {}).get(topic.name) or qos_format.offer_for_recorded(
+                topic.offered_qos_profiles)
             self._publishers[topic.name] = node.create_publisher(
                 message_class, remap.get(topic.name, topic.name), qos_format.to_rclpy(offer))
         self._clock_publisher = None

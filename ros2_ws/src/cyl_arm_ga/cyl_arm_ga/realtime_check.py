@@ -36,6 +36,11 @@ NAMESPACE = '/cyl_arm_realtime_check'
 START_TIMEOUT = 60.0   # s for the sim and smc to come up (the first start compiles kernels)
 ISE_WINDOW = 2.0       # s: the ISE of the twin's 2 s episode
 TOLERANCE = 0.3        # relative: the realtime ISE within ±30 % of the twin's
+# The twin's 1khz_deploy episode applies each τ one period late. A loop that applied more
+# than a tenth of the window's torques later than that did not run the loop the twin
+# predicts (a loaded host: measured 20-57 periods at the 90th percentile under two CPU hogs,
+# 0-2 on a quiet one), so its ISE is not compared.
+KEPT_DELAY_P90 = 1.0   # periods
 
 
 @dataclass
@@ -52,8 +57,10 @@ class RealtimeCheck:
     ise: float                # over the first ISE_WINDOW s (None if not reached)
     twin_ise: float           # the twin's 1khz_deploy episode (None if it diverges)
     ratio: float              # ise / twin_ise
-    within_tolerance: bool    # bounded and |ratio − 1| <= TOLERANCE
+    within_tolerance: bool    # bounded, timing kept and |ratio − 1| <= TOLERANCE
     delay_periods: dict       # percentiles of the applied τ's delay (loop_delay)
+    window_delay_periods: dict  # the same over the ISE window
+    timing_kept: bool         # the window's p90 delay <= KEPT_DELAY_P90
     wall_time_s: float
     bag: str
 
@@ -77,14 +84,16 @@ def analyse(stamps_ns, positions, scenario, window=ISE_WINDOW, reference=None):
     return ise, missing, float(stamps_ns[-1] / 1e9) if len(k) else 0.0
 
 
-def loop_delay(stamps_ns, efforts, answers, period_ns, limit):
+def loop_delay(stamps_ns, efforts, answers, period_ns, limit, periods=None):
     """Percentiles of the delay (control periods) of the τ the sim applied: the effort of
     state k + 1 was applied over period k; the command it came from (matched by value,
-    clipped to the actuator limits) answered state j, so its delay is k − j (0: in time)."""
+    clipped to the actuator limits) answered state j, so its delay is k − j (0: in time).
+    `periods`: only the first that many periods (None: all)."""
     clipped = {tuple(float(min(lim, max(-lim, v))) for v, lim in zip(values, limit)): stamp
                for values, stamp in answers.items()}
     delays = [k - clipped[effort] // period_ns
-              for k, effort in enumerate(efforts[1:]) if effort in clipped]
+              for k, effort in enumerate(efforts[1:periods if periods is None else periods + 1])
+              if effort in clipped]
     if not delays:
         return {}
     p50, p90, p99, worst = np.percentile(delays, (50, 90, 99, 100))
@@ -108,14 +117,17 @@ def result_of(params_file, scenario, duration, recorded, bag):
     twin_ise = twin_prediction(scenario, config)
     bounded = not reason and sim_time >= duration
     ratio = ise / twin_ise if ise is not None and twin_ise else None
+    window = loop_delay(stamps, efforts, answers, scenario.period_ns, scenario.actuator_limit,
+                        periods=round(ISE_WINDOW / scenario.dt))
+    timing_kept = bool(window) and window['p90'] <= KEPT_DELAY_P90
     return RealtimeCheck(
         params_file=params_file, scenario=scenario.name, duration=duration, sim_time=sim_time,
         bounded=bounded, reason=reason, missing_states=missing, ise=ise, twin_ise=twin_ise,
-        ratio=ratio, within_tolerance=bool(bounded and ratio is not None
+        ratio=ratio, within_tolerance=bool(bounded and timing_kept and ratio is not None
                                            and abs(ratio - 1.0) <= TOLERANCE),
         delay_periods=loop_delay(stamps, efforts, answers, scenario.period_ns,
                                  scenario.actuator_limit),
-        wall_time_s=wall, bag=bag)
+        window_delay_periods=window, timing_kept=timing_kept, wall_time_s=wall, bag=bag)
 
 
 def realtime_check(params_file, scenario_name='1khz_deploy', duration=10.0, output_dir='.',
@@ -169,6 +181,12 @@ def main(argv=None):
     os.makedirs(output_dir, exist_ok=True)
     result = realtime_check(path, args.scenario, args.duration, output_dir)
     print(result.to_json())
+    if not result.timing_kept:
+        p90 = result.window_delay_periods.get('p90', float('nan'))
+        print(f'realtime_check: the loop did not keep its period: over the first '
+              f'{ISE_WINDOW:g} s the 90th percentile of the applied torques\' delay was '
+              f'{p90:g} periods (the twin assumes 1), so its ISE is not compared; run it on '
+              'a quieter host', file=sys.stderr)
     return 0 if result.within_tolerance else 1
 
 

@@ -1,6 +1,7 @@
 """`realtime_check`: sim in realtime mode with 1khz_deploy and smc --params-file, recorded; the
-conventional preset stays bounded for 10 s and its ISE over the first 2 s is within ±30 % of
-the twin's 1khz_deploy episode."""
+conventional preset stays bounded for 10 s and, when the loop kept its period, its ISE over
+the first 2 s is within ±30 % of the twin's 1khz_deploy episode (when it did not, the check
+says so and fails)."""
 
 import json
 
@@ -20,18 +21,23 @@ from cyl_arm_smc.reference import reference_samples
 
 def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
     code = main(['--preset', 'conventional_smc', '--output-dir', str(tmp_path)])
-    result = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
     assert json.loads((tmp_path / 'realtime_check.json').read_text()) == result
     assert result['bounded'] and result['reason'] == '' and result['sim_time'] >= 10.0
     twin = Twin(get_scenario('1khz_deploy')).episode(load_preset('conventional_smc').genes)
     assert result['twin_ise'] == twin.metrics['ise']
-    # On a host too loaded to keep 1 kHz the loop's own delay grows to tens of periods and
-    # this fails (measured: ratio 24 at load average 12, delay p90 24 periods); the message
-    # says so rather than the tolerance hiding it.
-    assert result['ise'] == pytest.approx(result['twin_ise'], rel=0.3), \
-        f'realtime ISE {result["ise"]} vs twin {result["twin_ise"]}; loop delay in periods ' \
-        f'{result["delay_periods"]}'
-    assert result['within_tolerance'] and code == 0
+    window = result['window_delay_periods']
+    if result['timing_kept']:  # the loop the twin predicts: its ISE must be the twin's
+        assert window['p90'] <= 1.0
+        assert result['ise'] == pytest.approx(result['twin_ise'], rel=0.3), \
+            f'realtime ISE {result["ise"]} vs twin {result["twin_ise"]}; loop delay in ' \
+            f'periods {window}'
+        assert result['within_tolerance'] and code == 0
+    else:  # a loaded host (two CPU hogs: p90 20-57 periods): the check must not pass it
+        assert window['p90'] > 1.0
+        assert not result['within_tolerance'] and code == 1
+        assert 'did not keep its period' in captured.err
     assert result['missing_states'] == 0
     delay = result['delay_periods']
     assert 0.0 <= delay['p50'] <= delay['p99'] <= delay['max']

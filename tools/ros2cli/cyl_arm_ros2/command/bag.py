@@ -103,6 +103,9 @@ def _add_play(parser):
     parser.add_argument('-m', '--remap', nargs='+', default=[], metavar='OLD:=NEW',
                         help='list of topics to be remapped: in the form '
                              '"old_topic1:=new_topic1 old_topic2:=new_topic2 etc."')
+    parser.add_argument('--qos-profile-overrides-path', metavar='FILE', default=None,
+                        help='Path to a yaml file defining overrides of the QoS profile for '
+                             'specific topics.')
 
 
 def _error(text):
@@ -263,6 +266,34 @@ def _remappings(pairs):
     return remap
 
 
+def _qos_overrides(path):
+    """{topic: profile dict} of a QoS override file (rosbag2's format: a map of topic names to
+    policies; what a topic's entry leaves out takes rclcpp's default)."""
+    if path is None:
+        return {}
+    import yaml
+
+    from cyl_arm_bag import qos as qos_format
+
+    with open(path, encoding='utf-8') as stream:
+        try:
+            content = yaml.safe_load(stream)
+        except yaml.YAMLError as error:
+            mark = getattr(error, 'problem_mark', None)
+            where = f' (line {mark.line + 1})' if mark is not None else ''
+            raise ValueError(f"'{path}' is not YAML{where}") from None
+    if not isinstance(content, dict) or not all(isinstance(v, dict) for v in content.values()):
+        raise ValueError(f"'{path}' is not a map of topic names to QoS policies")
+    overrides = {}
+    for topic, entry in content.items():
+        try:
+            overrides[topic] = qos_format.normalize(entry)
+            qos_format.to_rclpy(overrides[topic])  # refuses an unknown policy value here
+        except (KeyError, TypeError, ValueError) as error:
+            raise ValueError(f"'{path}': invalid QoS of topic '{topic}': {error}") from None
+    return overrides
+
+
 def play(args):
     if args.rate <= 0:
         return 'Invalid rate: must be positive'
@@ -282,6 +313,7 @@ def play(args):
     try:
         reader = BagReader(args.bag_path)
         remap = _remappings(args.remap)
+        overrides = _qos_overrides(args.qos_profile_overrides_path)
     except (OSError, ValueError) as error:
         return _error(str(error))
     stop = _stop_on_signals()
@@ -293,7 +325,7 @@ def play(args):
         player = Player(node, reader, rate=args.rate, loop=args.loop, topics=args.topics,
                         start_offset=args.start_offset, delay=args.delay,
                         clock_hz=args.clock or None, remap=remap,
-                        start_paused=args.start_paused)
+                        start_paused=args.start_paused, qos_overrides=overrides)
         node.get_logger().info(f'Set rate to {args.rate:g}')
         if not args.disable_keyboard_controls:
             restore_terminal = _keyboard_controls(player, node.get_logger())

@@ -77,8 +77,14 @@ def _realtime_lines(realtime):
             f'{_number(realtime["ise"])} '
             f'against the twin\'s {_number(realtime["twin_ise"])} (ratio '
             f'{_number(realtime["ratio"], 3)}; ±30 % asked: '
-            f'{"met" if realtime["within_tolerance"] else "not met"}); '
+            f'{_verdict(realtime)}); '
             f'{realtime["missing_states"]} states missing from the recording.' + _lag(realtime)]
+
+
+def _verdict(realtime):
+    if not realtime.get('timing_kept', True):
+        return 'not compared: the loop did not keep its period'
+    return 'met' if realtime['within_tolerance'] else 'not met'
 
 
 def _lag(realtime):
