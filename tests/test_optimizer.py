@@ -97,17 +97,20 @@ def test_best_gains_file_drives_smc_to_the_same_ise(ros_run, processes, ros_cont
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     runner = RosEpisodeRunner(node, namespace, get_scenario('1khz_quick'), stall_timeout=30)
-    deadline = time.monotonic() + 60
-    while not runner.services_ready() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.1)
-    assert runner.services_ready()
-    runner.start(None)  # the gains the smc loaded from best_gains.yaml
-    while not runner.poll():
-        executor.spin_once(timeout_sec=0.05)
-    episode = runner.result()
-    assert episode.metrics['ise'] == result['best_fitness']
-    runner.close()
-    executor.shutdown()
+    try:
+        deadline = time.monotonic() + 60
+        while not runner.services_ready() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        assert runner.services_ready(), f'no {namespace}/sim/reset or smc parameter service'
+        runner.start(None)  # the gains the smc loaded from best_gains.yaml
+        while not runner.poll():
+            executor.spin_once(timeout_sec=0.05)
+        episode = runner.result()
+        assert episode.metrics['ise'] == result['best_fitness']
+    finally:  # the node must leave the graph: later tests list every node of the domain
+        runner.close()
+        executor.shutdown()
+        node.destroy_node()
 
 
 def test_ros_run_bag_holds_progress_and_the_best_episode(ros_run):

@@ -100,15 +100,17 @@ def test_the_progress_topics_carry_the_chosen_point(tmp_path, ros_context, proce
     node.create_subscription(Float64MultiArray, '/optimizer/best_genes',
                              lambda m: seen['genes'].append(m), 100)
     # Long enough that discovery completes while it runs (each generation is published).
-    process = processes.start(optimizer(tmp_path / 'run', *SMALL[:-2], 'max_generations:=400',
-                                        'verify:=none'))
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (seen['chattering'] and seen['genes']):
-        executor.spin_once(timeout_sec=0.1)
-    os.killpg(process.pid, signal.SIGINT)
-    process.wait(timeout=30)
-    executor.shutdown()
-    node.destroy_node()
+    try:
+        process = processes.start(optimizer(tmp_path / 'run', *SMALL[:-2],
+                                            'max_generations:=400', 'verify:=none'))
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (seen['chattering'] and seen['genes']):
+            executor.spin_once(timeout_sec=0.1)
+        os.killpg(process.pid, signal.SIGINT)
+        process.wait(timeout=30)
+    finally:  # the node must leave the graph: later tests list every node of the domain
+        executor.shutdown()
+        node.destroy_node()
     assert seen['chattering'], 'no /optimizer/best_chattering message arrived in 120 s'
     assert seen['genes'], 'no /optimizer/best_genes message arrived in 120 s'
     genes = seen['genes'][-1]

@@ -244,24 +244,35 @@ def episode_starts(ros_context, namespace):
     return starts, executor
 
 
+def stop_watching(executor):
+    """End the watch of `episode_starts`: its node leaves the graph (later tests list every
+    node of the domain)."""
+    nodes = executor.get_nodes()
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()
+
+
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
         processes, tmp_path, wait_until, reference, signum, ros_context):
     namespace = f'/rel_{signum.name.lower()}'
     starts, executor = episode_starts(ros_context, namespace)
-    optimizer, output, log = start_optimizer(
-        processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=all', namespace=namespace)
+    try:
+        optimizer, output, log = start_optimizer(
+            processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=all', namespace=namespace)
 
-    def spun_until(predicate):
-        executor.spin_once(timeout_sec=0.02)
-        return predicate()
-    assert wait_until(lambda: spun_until(lambda: checkpoint_generation(output) >= 0),
-                      RUN_TIMEOUT), log.read_text()
-    written = (output / 'checkpoint.json').stat().st_mtime_ns
-    # into an episode of generation 1: one started after generation 0's checkpoint
-    assert wait_until(lambda: spun_until(lambda: starts and starts[-1] > written),
-                      RUN_TIMEOUT), 'no episode of generation 1 started'
-    executor.shutdown()
+        def spun_until(predicate):
+            executor.spin_once(timeout_sec=0.02)
+            return predicate()
+        assert wait_until(lambda: spun_until(lambda: checkpoint_generation(output) >= 0),
+                          RUN_TIMEOUT), log.read_text()
+        written = (output / 'checkpoint.json').stat().st_mtime_ns
+        # into an episode of generation 1: one started after generation 0's checkpoint
+        assert wait_until(lambda: spun_until(lambda: starts and starts[-1] > written),
+                          RUN_TIMEOUT), 'no episode of generation 1 started'
+    finally:
+        stop_watching(executor)
     run = processes_of(namespace)
     assert optimizer.pid in run and len(run) == 5, command_lines()
     os.kill(optimizer.pid, signum)

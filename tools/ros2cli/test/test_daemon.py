@@ -2,11 +2,15 @@
 
 import os
 import socket
+import time
 
 from cli_runner import finish
 from cli_runner import start_ros2
 
 from cyl_arm_ros2.api import daemon
+
+
+DAEMON_START_TIMEOUT = 20.0  # s for a spawned daemon to take its port on a loaded host
 
 
 def ros2_in(domain, *args):
@@ -35,8 +39,14 @@ def test_a_graph_command_starts_the_daemon_that_outlives_it(spare_domains):
     try:
         listing = ros2_in(domain, 'node', 'list', '--spin-time', '0.1')
         assert listing.returncode == 0, listing
-        status = ros2_in(domain, 'daemon', 'status')  # started detached, still there
-        assert status.stdout == 'The daemon is running\n'
+        # started detached (as ros2cli's, without waiting for it to listen): it comes up
+        # after the command that started it has ended
+        deadline = time.monotonic() + DAEMON_START_TIMEOUT
+        while (status := ros2_in(domain, 'daemon', 'status')).stdout != \
+                'The daemon is running\n' and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert status.stdout == 'The daemon is running\n', \
+            f'no daemon listening {DAEMON_START_TIMEOUT:g} s after the command: {status}'
         hidden = ros2_in(domain, 'node', 'list', '--all')
         assert hidden.stdout.startswith(f'/_ros2cli_daemon_{domain}_'), hidden
     finally:

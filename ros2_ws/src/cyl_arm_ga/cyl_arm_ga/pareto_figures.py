@@ -1,6 +1,5 @@
 """The front of a deployment tuning beside the presets, drawn headless (Agg, no pyplot)."""
 
-from matplotlib.figure import Figure
 import numpy as np
 
 
@@ -11,6 +10,9 @@ PRESET_STYLE = {'conventional_smc': ('Conventional SMC', 'C2', 's'),
 def front_figure(front_f, chosen, presets, chattering_limit, title, path):
     """Mean chattering (x) against mean ISE (y), log-log: the front, the chosen point, the
     presets of `presets` (name -> {'mean_ise', 'mean_chattering'}) and the limit."""
+    # imported here: matplotlib takes longer to import than the optimizer needs to start
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(7.0, 5.0), dpi=100)
     ax = figure.add_subplot()
     f = np.asarray(front_f, dtype=float)
