@@ -1,17 +1,18 @@
-"""Episodes over ROS: set a worker's gains, reset its sim, record the lockstep loop.
+"""Episodes over ROS: send a worker everything an episode depends on, reset its sim, record
+the lockstep loop.
 
-The worker's `sim` and `smc` run the loop by themselves; this side only sets the gains with
-one atomic parameter call (and, when they differ from what the sim last got, the plant and the
-scenario's actuator settings with another, so that the sim runs exactly what the twin runs),
-calls `sim/reset`, and records the `joint_states` stream (raw CDR
-bytes, as they arrived, so that they can also go into a bag untouched). The metrics are then
-computed from the recorded stream: e_k = q_d(t_k) − q_k from the stamps and positions, τ_k
-from the effort of state k+1 (the τ applied over period k).
+The worker's `sim` and `smc` run the loop by themselves; this side sends the EpisodeSpec
+(cyl_arm_ga.episode) with one atomic parameter call to the smc (gains, law, boundary layer,
+fuzzy scales, torque limit, reference, nominal model) and, for what differs from what the sim
+last accepted, one to the sim (plant, sampling, length, initial state, disturbance, actuation
+delay and actuator limits), so that the loop runs exactly what the twin runs; then it calls
+`sim/reset` and records the `joint_states` stream (raw CDR bytes, as they arrived, so that
+they can also go into a bag untouched). The episode's number is the one `sim/status`
+announces after the reset. The Episode is then computed from the recorded stream by
+episode.episode_from_states, as a bag's episodes are.
 """
 
-from dataclasses import dataclass
 import math
-import re
 import struct
 import time
 
@@ -26,8 +27,10 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.metrics import episode_metrics
+from cyl_arm_ga.episode import episode_from_states
+from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.episode import PAPER_REFERENCE
+from cyl_arm_ga.episode import states_problem
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import REASON_KEY
@@ -38,40 +41,38 @@ from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import SMC_NODE
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_READER_QOS
+from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.interface import TIME_KEY
 from cyl_arm_sim.simulator import DIVERGED
+from cyl_arm_sim.simulator import READY
+from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
-from cyl_arm_smc.reference import paper_reference
-from cyl_arm_smc.reference import reference_samples
+from cyl_arm_smc.reference import Sine
 
 
 # Deep reader history: the optimizer must not lose states even if it lags the loop.
 RECORD_QOS = RECORDER_QOS
+SINE_FIELDS = ('amplitude', 'frequency', 'phase', 'offset')
+NOMINAL_FIELDS = ('m1', 'm2', 'm3', 'I1', 'g')
 
 
 class WorkerFailure(Exception):
     """The worker did not complete the episode (dead, hung, or lost samples)."""
 
 
-@dataclass
-class RosEpisode:
-    metrics: dict
-    diverged: bool
-    reason: str
-    diverged_at: float
-    steps: int
-    samples: list  # [(receive_time_ns, raw JointState bytes)] of the episode
-    wall_time_s: float
-
-    @property
-    def fitness(self):
-        return DIVERGED_FITNESS if self.diverged else self.metrics['ise']
-
-
-def _stamp_ns(raw):
-    """header.stamp of a CDR (little-endian) JointState without deserializing it."""
+def stamp_ns(raw):
+    """header.stamp of a CDR (little-endian) message with a std_msgs/Header first (a
+    JointState), without deserializing it."""
     sec, nanosec = struct.unpack_from('<iI', raw, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def decode_states(samples):
+    """(stamps ns (n,), positions (n, 3), efforts (n, 3)) of [(time, raw JointState)]."""
+    messages = [deserialize_message(raw, JointState) for _, raw in samples]
+    stamps = np.array([stamp_ns(raw) for _, raw in samples], dtype=np.int64)
+    return stamps, *(np.array([getattr(m, name) for m in messages], dtype=float).reshape(-1, 3)
+                     for name in ('position', 'effort'))
 
 
 def _parameter(name, value):
@@ -89,51 +90,88 @@ def _parameter(name, value):
     return Parameter(name=name, value=v)
 
 
-def controller_parameters(config, publish_diagnostics=False):
-    """The smc parameters of a ControllerConfig, for one atomic call."""
-    values = dict(zip(GENE_NAMES, config.genes))
-    values.update({'law': config.law, 'boundary_layer': config.boundary_layer,
-                   'fuzzy.phi_s': config.phi_s, 'fuzzy.phi_r': config.phi_r,
-                   'torque_limit': _zero_for_none(config.torque_limit),
-                   'publish_diagnostics': publish_diagnostics})
-    return [_parameter(name, value) for name, value in values.items()]
-
-
 def _zero_for_none(limits):
     """Limits as the nodes' parameters spell them: 0 for none (inf)."""
     return [v if math.isfinite(v) else 0.0 for v in limits]
 
 
-def sim_parameters(scenario, plant):
-    """The sim parameters of a plant (PlantParams) and of the scenario's actuator (delay,
-    limits), for one atomic call: the sim then integrates exactly the twin's plant."""
+def smc_values(spec, publish_diagnostics=False, gains=True):
+    """The smc parameters of an EpisodeSpec: the controller (without its gains, law and
+    scales when `gains` is false: the smc keeps its own), the reference and the nominal
+    model. The smc follows sine references only (its reference.* parameters)."""
+    if not all(isinstance(joint, Sine) for joint in spec.reference):
+        raise ValueError('the smc node follows sine references only (reference.amplitude, '
+                         f'.frequency, .phase, .offset), got {spec.reference}')
+    config = spec.controller
+    values = dict(zip(GENE_NAMES, config.genes)) if gains else {}
+    if gains:
+        values.update({'law': config.law, 'boundary_layer': config.boundary_layer,
+                       'fuzzy.phi_s': config.phi_s, 'fuzzy.phi_r': config.phi_r})
+    values['torque_limit'] = _zero_for_none(config.torque_limit)
+    for name in SINE_FIELDS:
+        values[f'reference.{name}'] = [getattr(joint, name) for joint in spec.reference]
+    values.update({f'nominal.{name}': getattr(spec.nominal, name) for name in NOMINAL_FIELDS})
+    values['nominal.model'] = spec.nominal.model
+    values['publish_diagnostics'] = publish_diagnostics
+    return values
+
+
+def controller_parameters(spec, publish_diagnostics=False, gains=True):
+    """smc_values as the Parameters of one atomic call."""
+    return [_parameter(name, value)
+            for name, value in smc_values(spec, publish_diagnostics, gains).items()]
+
+
+def sim_values(spec):
+    """The sim parameters of an EpisodeSpec: the plant, the scenario's sampling, length,
+    initial state and disturbance, and its actuator (delay, limits). The sim takes one
+    disturbance."""
+    scenario, plant = spec.scenario, spec.plant
+    if len(scenario.disturbances) > 1:
+        raise ValueError(f'{scenario.name}: the sim node takes one disturbance, the scenario '
+                         f'has {len(scenario.disturbances)}')
+    disturbance = dict(scenario.disturbances[0]) if scenario.disturbances else {}
     values = {'model': plant.model, 'm1': plant.m1, 'm2': plant.m2, 'm3': plant.m3,
               'I1': plant.I1, 'g': plant.g, 'friction': list(plant.friction),
-              'plant_seed': -1, 'actuation_delay': int(scenario.actuation_delay),
-              'actuator_limit': _zero_for_none(scenario.actuator_limit)}
-    return [_parameter(name, value) for name, value in values.items()]
+              'plant_seed': -1, 'control_period': scenario.control_period,
+              'substeps': int(scenario.substeps), 'duration': scenario.duration,
+              'initial_state': list(scenario.initial_state),
+              'actuation_delay': int(scenario.actuation_delay),
+              'actuator_limit': _zero_for_none(scenario.actuator_limit),
+              'disturbance.shape': disturbance.get('shape', 'none'),
+              'disturbance.joint': int(disturbance.get('joint', 3))}
+    for name in ('magnitude', 'start', 'duration', 'frequency'):
+        values[f'disturbance.{name}'] = float(disturbance.get(name, 0.0))
+    return values
+
+
+def sim_parameters(spec):
+    """sim_values as the Parameters of one atomic call."""
+    return [_parameter(name, value) for name, value in sim_values(spec).items()]
 
 
 class RosEpisodeRunner:
     """Runs episodes on the worker in `namespace`, driven by the caller's executor.
 
-    `start(config)` sends the gains and, once accepted, the reset; the executor's callbacks
-    then record the states; `poll()` detects a worker that stopped answering. Several runners
-    (one per worker) can be in flight at once on one single-threaded executor.
+    `start(spec)` sends the EpisodeSpec and, once accepted, the reset; the executor's
+    callbacks then record the states; `poll()` detects a worker that stopped answering.
+    Several runners (one per worker) can be in flight at once on one single-threaded
+    executor. `scenario` and `reference` complete a bare ControllerConfig given to `start`
+    into a spec (callers that have only the gains).
     """
 
-    def __init__(self, node, namespace, scenario, reference=None, stall_timeout=5.0):
+    def __init__(self, node, namespace, scenario=None, reference=None, stall_timeout=5.0):
         self.node = node
         self.namespace = namespace.rstrip('/')
         self.scenario = scenario
-        self.reference = paper_reference() if reference is None else reference
+        self.reference = PAPER_REFERENCE if reference is None else tuple(reference)
         self.stall_timeout = stall_timeout
         ns = self.namespace
         self.parameter_client = node.create_client(
             SetParametersAtomically, f'{ns}/{SMC_NODE}/set_parameters_atomically')
         self.sim_parameter_client = node.create_client(
             SetParametersAtomically, f'{ns}/{SIM_NODE}/set_parameters_atomically')
-        self._sim_plant = None  # the plant the sim last accepted (None: not sent yet)
+        self._sim_values = {}  # what the sim last accepted from this runner
         self.reset_client = node.create_client(Trigger, f'{ns}/{SIM_RESET}')
         # The states are taken straight from the subscription (see _drain), on a node of
         # their own that no executor spins: no executor round per message in this process.
@@ -144,7 +182,8 @@ class RosEpisodeRunner:
             JointState, f'{ns}/{JOINT_STATES}', lambda _: None, RECORD_QOS, raw=True)
         self.status_subscription = node.create_subscription(
             DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
-        self._statuses = {}
+        self._statuses = {}    # episode number -> its latest sim/status values
+        self._announced = -1   # the newest episode a reset's status announced
         self._idle()
 
     def _idle(self):
@@ -152,6 +191,7 @@ class RosEpisodeRunner:
         self._samples = []
         self._collecting = False
         self._episode = None
+        self._reset_answered = False
         self._error = None
         self._last_progress = time.monotonic()
 
@@ -166,21 +206,34 @@ class RosEpisodeRunner:
         return all(client.service_is_ready() for client in (
             self.parameter_client, self.sim_parameter_client, self.reset_client))
 
+    def spec_of(self, what, plant=None):
+        """`what` as an EpisodeSpec: itself, or a ControllerConfig (None: the smc's own
+        gains) in this runner's scenario and reference, on `plant` (None: the scenario's)."""
+        if isinstance(what, EpisodeSpec):
+            return what if plant is None else what.with_plant(plant)
+        if self.scenario is None:
+            raise ValueError('a runner without a scenario needs an EpisodeSpec')
+        config = what if what is not None else ControllerConfig(genes=(1.0,) * 9)
+        return EpisodeSpec(self.scenario, config, reference=self.reference, plant=plant)
+
     # -- one episode as a chain of callbacks ------------------------------------------------
-    def start(self, config, publish_diagnostics=False, plant=None):
-        """Begin an episode of `config` (None: with the gains the smc already has) on `plant`
-        (PlantParams; None: the scenario's plant)."""
+    def start(self, spec, publish_diagnostics=False, plant=None):
+        """Begin the episode of `spec` (an EpisodeSpec, or see spec_of: a ControllerConfig,
+        or None to keep the gains the smc already has)."""
         self._idle()
         self._started = time.perf_counter()
-        self._config, self._publish_diagnostics = config, publish_diagnostics
-        plant = self.scenario.plant_params() if plant is None else plant
-        if plant == self._sim_plant:
-            self._send_gains()
+        self._keep_gains = spec is None
+        self.spec = self.spec_of(spec, plant)
+        self._publish_diagnostics = publish_diagnostics
+        values = sim_values(self.spec)
+        changed = {k: v for k, v in values.items() if self._sim_values.get(k) != v}
+        if not changed:
+            self._send_controller()
             return
         self.phase = 'plant'
-        self._plant = plant
-        request = SetParametersAtomically.Request(parameters=sim_parameters(self.scenario,
-                                                                            plant))
+        self._sending = values
+        request = SetParametersAtomically.Request(
+            parameters=[_parameter(k, v) for k, v in changed.items()])
         self.sim_parameter_client.call_async(request).add_done_callback(self._plant_done)
 
     def _plant_done(self, future):
@@ -188,18 +241,17 @@ class RosEpisodeRunner:
             return
         result = future.result().result
         if not result.successful:
-            self._fail(ValueError(f'{self.namespace}/sim refused the plant: {result.reason}'))
+            self._sim_values = {}  # what the sim holds now is not known: send all next time
+            self._fail(ValueError(f'{self.namespace}/sim refused the episode\'s plant and '
+                                  f'scenario: {result.reason}'))
             return
-        self._sim_plant = self._plant
-        self._send_gains()
+        self._sim_values = self._sending
+        self._send_controller()
 
-    def _send_gains(self):
-        if self._config is None:
-            self._request_reset()
-            return
+    def _send_controller(self):
         self.phase = 'parameters'
-        request = SetParametersAtomically.Request(
-            parameters=controller_parameters(self._config, self._publish_diagnostics))
+        request = SetParametersAtomically.Request(parameters=controller_parameters(
+            self.spec, self._publish_diagnostics, gains=not self._keep_gains))
         self.parameter_client.call_async(request).add_done_callback(self._parameters_done)
 
     def _parameters_done(self, future):
@@ -214,6 +266,7 @@ class RosEpisodeRunner:
     def _request_reset(self):
         self.phase = 'reset'
         self._collecting = True
+        self._before_reset = self._announced  # the reset announces a newer episode
         self._progress()
         self.reset_client.call_async(Trigger.Request()).add_done_callback(self._reset_done)
 
@@ -221,15 +274,21 @@ class RosEpisodeRunner:
         if self.phase != 'reset':
             return
         response = future.result()
-        match = re.search(r'episode (\d+)', response.message)
-        if not response.success or not match:
+        if not response.success:
             self._fail(WorkerFailure(f'{self.namespace}/sim refused the reset: '
                                      f'{response.message}'))
             return
-        self._episode = int(match.group(1))
-        self.phase = 'running'
+        self._reset_answered = True
         self._progress()
-        self._check_finished()
+        self._check_running()
+
+    def _check_running(self):
+        """Running once the reset is answered and sim/status announced its episode."""
+        if self.phase == 'reset' and self._reset_answered and (
+                self._announced > self._before_reset):
+            self._episode = self._announced
+            self.phase = 'running'
+            self._check_finished()
 
     def _drain(self):
         """Take every state that arrived (raw CDR bytes), without an executor."""
@@ -244,10 +303,10 @@ class RosEpisodeRunner:
                 if not self._collecting:
                     continue
                 raw, info = message
-                stamp = _stamp_ns(raw)
+                stamp = stamp_ns(raw)
                 if stamp == 0:
                     self._samples = []  # the reset's initial state starts the episode
-                elif self._samples and stamp == _stamp_ns(self._samples[-1][1]):
+                elif self._samples and stamp == stamp_ns(self._samples[-1][1]):
                     continue  # the same state twice (never from our sim; be safe)
                 self._samples.append((info.get('received_timestamp') or time.time_ns(), raw))
         if taken:
@@ -255,9 +314,16 @@ class RosEpisodeRunner:
 
     def _status_callback(self, msg):
         values = {kv.key: kv.value for kv in msg.values}
-        self._statuses[int(values.get(EPISODE_KEY, 0))] = values
+        episode = int(values.get(EPISODE_KEY, -1))
+        self._statuses[episode] = values
+        # A reset publishes the status of its new episode at step 0: that is its number.
+        if values.get(STEP_KEY) == '0' and values.get(STATUS_KEY) == READY:
+            self._announced = max(self._announced, episode)
         self._progress()
-        self._check_finished()
+        self._check_running()
+        if self.phase == 'running':
+            self._episode = self._announced
+            self._check_finished()
 
     def _progress(self):
         self._last_progress = time.monotonic()
@@ -267,7 +333,8 @@ class RosEpisodeRunner:
             return
         self._drain()
         status = self._statuses.get(self._episode, {})
-        if len(self._samples) > self.scenario.steps or status.get(STATUS_KEY) == DIVERGED:
+        if (len(self._samples) > self.spec.scenario.steps
+                or status.get(STATUS_KEY) == DIVERGED):
             self._collecting = False
             self.phase = 'finished'
 
@@ -287,39 +354,28 @@ class RosEpisodeRunner:
             if time.monotonic() - self._last_progress > self.stall_timeout:
                 self._fail(WorkerFailure(
                     f'{self.namespace}: no progress for {self.stall_timeout:g} s in phase '
-                    f'{self.phase} ({len(self._samples)} of {self.scenario.steps + 1} states)'))
+                    f'{self.phase} ({len(self._samples)} of {self.spec.scenario.steps + 1} '
+                    'states)'))
         return self.phase in ('finished', 'failed')
 
     def result(self):
-        """The finished episode; raises the failure (WorkerFailure, ValueError) otherwise."""
+        """The finished Episode; raises the failure (WorkerFailure, ValueError) otherwise."""
         if self.phase == 'failed':
             raise self._error
         status = self._statuses.get(self._episode, {})
-        return self._analyse(self._samples, status, time.perf_counter() - self._started)
+        diverged = status.get(STATUS_KEY) == DIVERGED
+        stamps, positions, efforts = decode_states(self._samples)
+        problem = states_problem(self.spec, stamps, diverged)
+        if problem:
+            raise WorkerFailure(f'{self.namespace}: {problem}')
+        return episode_from_states(
+            self.spec, stamps, positions, efforts, diverged, status.get(REASON_KEY, ''),
+            float(status.get(TIME_KEY, 'nan')), samples=self._samples,
+            wall_time_s=time.perf_counter() - self._started)
 
-    def run(self, config, executor, publish_diagnostics=False, plant=None):
+    def run(self, spec, executor, publish_diagnostics=False, plant=None):
         """One episode, spinning `executor` until it is done (single worker use)."""
-        self.start(config, publish_diagnostics, plant)
+        self.start(spec, publish_diagnostics, plant)
         while not self.poll():
             executor.spin_once(timeout_sec=0.05)
         return self.result()
-
-    def _analyse(self, samples, status, wall):
-        scenario = self.scenario
-        stamps = np.array([_stamp_ns(raw) for _, raw in samples], dtype=np.int64)
-        if not np.array_equal(stamps, np.arange(len(samples)) * scenario.period_ns):
-            raise WorkerFailure(f'{self.namespace}: states missing or out of order')
-        if status.get(STATUS_KEY) == DIVERGED:
-            return RosEpisode(metrics={}, diverged=True, reason=status.get(REASON_KEY, ''),
-                              diverged_at=float(status.get(TIME_KEY, 'nan')),
-                              steps=len(samples) - 1, samples=samples, wall_time_s=wall)
-        messages = [deserialize_message(raw, JointState) for _, raw in samples]
-        K = scenario.steps
-        positions = np.array([m.position for m in messages])
-        efforts = np.array([m.effort for m in messages[1:]])
-        t = stamps[:K] / 1e9
-        e = reference_samples(t, self.reference) - positions[:K]
-        metrics = episode_metrics(t, e, efforts, scenario.dt, scenario.duration,
-                                  scenario.error_window_start)
-        return RosEpisode(metrics=metrics, diverged=False, reason='', diverged_at=None,
-                          steps=K, samples=samples, wall_time_s=wall)

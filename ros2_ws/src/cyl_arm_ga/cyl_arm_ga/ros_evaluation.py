@@ -96,23 +96,24 @@ class WorkerPool:
         elif not self.runners:
             raise NoWorkers('every attached worker failed')
 
-    def evaluate(self, configs, publish_diagnostics=False, on_episode=None, on_spin=None,
+    def evaluate(self, specs, publish_diagnostics=False, on_episode=None, on_spin=None,
                  plants=None):
-        """Run one episode per ControllerConfig; returns the RosEpisodes in input order.
-        `plants` (one PlantParams or None per config) runs each on its own plant.
+        """Run one episode per EpisodeSpec (or per ControllerConfig in the pool's scenario,
+        see RosEpisodeRunner.spec_of); returns the Episodes in input order. `plants` (one
+        PlantParams or None per spec) runs each on its own plant.
 
-        on_episode(index, config, episode, namespace) is called as each one finishes;
+        on_episode(index, spec, episode, namespace) is called as each one finishes;
         on_spin() after every executor round (e.g. to drain a recording tap)."""
-        results = [None] * len(configs)
-        failures = [0] * len(configs)
-        queue = list(range(len(configs)))
+        results = [None] * len(specs)
+        failures = [0] * len(specs)
+        queue = list(range(len(specs)))
         busy = {}  # namespace -> index of the individual it runs
         while queue or busy:
             for namespace, runner in self.runners.items():
                 if namespace not in busy and queue:
                     index = queue.pop(0)
                     busy[namespace] = index
-                    runner.start(configs[index], publish_diagnostics,
+                    runner.start(specs[index], publish_diagnostics,
                                  None if plants is None else plants[index])
             self.executor.spin_once(timeout_sec=0.01)
             if on_spin is not None:
@@ -128,12 +129,13 @@ class WorkerPool:
                 try:
                     results[index] = runner.result()
                     if on_episode is not None:
-                        on_episode(index, configs[index], results[index], namespace)
+                        on_episode(index, specs[index], results[index], namespace)
                 except WorkerFailure as failure:
                     failures[index] += 1
                     if failures[index] >= ATTEMPTS:
-                        raise NoWorkers(f'the episode of {configs[index].genes} failed on '
-                                        f'{ATTEMPTS} workers; last: {failure}') from None
+                        raise NoWorkers(f'the episode of {runner.spec.controller.genes} '
+                                        f'failed on {ATTEMPTS} workers; last: {failure}'
+                                        ) from None
                     queue.insert(0, index)
                     self._replace(namespace, failure)
                     break  # runners changed: restart the scan

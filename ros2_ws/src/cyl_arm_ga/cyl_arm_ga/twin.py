@@ -13,8 +13,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from cyl_arm_ga.episode import analysed
+from cyl_arm_ga.episode import Episode  # noqa: F401  (the result type, also known from here)
+from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.metrics import episode_metrics
 from cyl_arm_sim.actuator import actuate
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import RUNNING
@@ -27,7 +30,6 @@ from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import gain_ratios
 from cyl_arm_smc.laws import N_STATE
 from cyl_arm_smc.laws import tabulate_reference
-from cyl_arm_smc.reference import paper_reference
 
 
 @jit
@@ -108,23 +110,6 @@ def _one_episode_chunks(parallel_function, *args):
 
 
 @dataclass
-class Episode:
-    """One twin episode with its traces and metrics."""
-
-    metrics: dict
-    diverged: bool
-    reason: str
-    diverged_at: float
-    steps: int
-    t: np.ndarray
-    traces: np.ndarray  # (steps, 5, 3): applied τ, s, e, q_d, q
-
-    @property
-    def fitness(self):
-        return DIVERGED_FITNESS if self.diverged else self.metrics['ise']
-
-
-@dataclass
 class PlantSetResult:
     """Per (individual, plant) results of Twin.plant_set_objectives, each (n, P); ise and
     chattering of a diverged pair are those up to its divergence (not a penalty)."""
@@ -136,22 +121,31 @@ class PlantSetResult:
 
 
 class Twin:
-    """Episodes of one scenario and controller law, for any gain sets, on the scenario's
-    plant or on each plant of `plants` (a list of PlantParams, e.g. cyl_arm_sim.plant_sets).
-    The scenario's actuation delay and actuator limits (SPEC 4.1) apply to every episode."""
+    """Episodes of one EpisodeSpec's conditions (everything but the gains: scenario,
+    controller law and settings, torque limit, reference, nominal model), for any gain sets,
+    on the spec's plant or on each plant of `plants` (a list of PlantParams, e.g.
+    cyl_arm_sim.plant_sets). The scenario's actuation delay and actuator limits (SPEC 4.1)
+    apply to every episode.
+
+    `Twin.of(spec)` is the twin of a spec; `Twin(scenario, law=..., ...)` builds the spec of
+    the scenario with the paper's reference (SPEC 2) and the scenario's torque limit."""
 
     def __init__(self, scenario, law='smc', boundary_layer=0.0, phi_s=0.05, phi_r=500.0,
-                 reference=None, plants=None):
-        self.scenario = scenario
-        self.law = law
-        template = ControllerConfig(genes=(1.0,) * 9, law=law, boundary_layer=boundary_layer,
-                                    phi_s=phi_s, phi_r=phi_r,
-                                    torque_limit=scenario.torque_limit)
-        self.settings = template.settings_array()
-        self.reference = paper_reference() if reference is None else reference
-        self.nominal = scenario.nominal_params().as_array()
-        self.plant = scenario.plant_params().as_array()
-        self.plants = [scenario.plant_params()] if plants is None else list(plants)
+                 reference=None, plants=None, spec=None):
+        if spec is None:
+            template = ControllerConfig(genes=(1.0,) * 9, law=law,
+                                        boundary_layer=boundary_layer, phi_s=phi_s,
+                                        phi_r=phi_r, torque_limit=scenario.torque_limit)
+            spec = EpisodeSpec(scenario, template,
+                               reference=PAPER_REFERENCE if reference is None else reference)
+        self.spec = spec
+        self.scenario = scenario = spec.scenario
+        self.law = spec.controller.law
+        self.settings = spec.controller.settings_array()
+        self.reference = spec.reference_table()
+        self.nominal = spec.nominal.as_array()
+        self.plant = spec.plant.as_array()
+        self.plants = [spec.plant] if plants is None else list(plants)
         if not self.plants:
             raise ValueError('plants: a plant set needs at least one plant')
         self.plant_arrays = np.array([p.as_array() for p in self.plants])
@@ -161,6 +155,11 @@ class Twin:
         self.limit = np.array(scenario.actuator_limit, dtype=float)
         # The reference at every sample time, once: it is the same for every episode.
         self.desired = tabulate_reference(self.reference, scenario.period_ns, scenario.steps)
+
+    @classmethod
+    def of(cls, spec, plants=None):
+        """The twin of `spec`'s conditions; `episode(genes)` then runs a gain set in them."""
+        return cls(spec.scenario, plants=plants, spec=spec)
 
     def _args(self, plant=None):
         return (self.settings, self.desired, self.nominal,
@@ -219,8 +218,11 @@ class Twin:
         samples = last if diverged else scenario.steps
         t = np.arange(samples) * scenario.period_ns / 1e9
         traces = traces[:samples]
-        metrics = episode_metrics(t, traces[:, 2], traces[:, 0], scenario.dt,
-                                  scenario.duration, scenario.error_window_start)
-        return Episode(metrics=metrics, diverged=diverged, reason=STATUS_REASONS[status],
-                       diverged_at=step_time(last, scenario.period_ns) if diverged else None,
-                       steps=int(last), t=t, traces=traces)
+        return analysed(scenario, t, traces[:, 2], traces[:, 0], diverged,
+                        STATUS_REASONS[status], step_time(last, scenario.period_ns),
+                        traces=traces)
+
+
+def twin_episode(spec):
+    """The episode of `spec` (gains, plant and all) on the twin."""
+    return Twin.of(spec).episode(spec.controller.genes, plant=spec.plant)
