@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from dataclasses import field
 from dataclasses import replace
 import math
+import struct
 
 import numpy as np
 
@@ -103,6 +104,13 @@ class Episode:
     def fitness(self):
         """The GA's default fitness: the ISE, or the penalty for a diverged episode."""
         return DIVERGED_FITNESS if self.diverged else self.metrics['ise']
+
+
+def stamp_ns(raw):
+    """header.stamp of a CDR (little-endian) message with a std_msgs/Header first (a
+    recorded JointState), without deserializing it."""
+    sec, nanosec = struct.unpack_from('<iI', raw, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def analysed(scenario, t, e, tau, diverged=False, reason='', diverged_at=None, **recorded):

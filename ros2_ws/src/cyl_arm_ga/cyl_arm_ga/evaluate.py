@@ -19,6 +19,7 @@ import time
 
 import yaml
 
+from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import Twin
@@ -107,19 +108,19 @@ def controller_from_args(args, parser):
         boundary_layer = (config.boundary_layer if args.boundary_layer is None
                           else args.boundary_layer)
         return ControllerConfig(genes=config.genes, law=law, boundary_layer=boundary_layer,
-                                phi_s=config.phi_s, phi_r=config.phi_r)
+                                phi_s=config.phi_s, phi_r=config.phi_r,
+                                torque_limit=config.torque_limit)
     except ValueError as error:
         parser.error(str(error))
 
 
-def run_twin(scenario, config, repeat):
-    twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
-                phi_s=config.phi_s, phi_r=config.phi_r)
-    twin.episode(config.genes)  # compile (or load) the kernels outside the timing
+def run_twin(spec, repeat):
+    twin = Twin.of(spec)
+    twin.episode(spec.controller.genes)  # compile (or load) the kernels outside the timing
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
-        episode = twin.episode(config.genes)
+        episode = twin.episode(spec.controller.genes)
         times.append(time.perf_counter() - start)
     return episode, statistics.median(times)
 
@@ -141,13 +142,12 @@ def plant_report(episodes, plants):
             'diverged_plants': sum(e.diverged for e in episodes)}
 
 
-def run_twin_plants(scenario, config, plants):
-    twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
-                phi_s=config.phi_s, phi_r=config.phi_r, plants=plants)
-    return [twin.episode(config.genes, plant=j) for j in range(len(plants))]
+def run_twin_plants(spec, plants):
+    twin = Twin.of(spec, plants=plants)
+    return [twin.episode(spec.controller.genes, plant=j) for j in range(len(plants))]
 
 
-def run_ros(scenario, config, repeat, namespace, plants=None):
+def run_ros(spec, repeat, namespace, plants=None):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -158,12 +158,12 @@ def run_ros(scenario, config, repeat, namespace, plants=None):
     executor.add_node(node)
     pool = None
     try:
-        pool = WorkerPool(node, executor, scenario, [namespace or '/cyl_arm_evaluate'],
+        pool = WorkerPool(node, executor, spec.scenario, [namespace or '/cyl_arm_evaluate'],
                           spawn=namespace is None)
         pool.wait_ready()
         if plants is not None:
-            return pool.evaluate([config] * len(plants), plants=plants), None
-        episodes = [pool.evaluate([config])[0] for _ in range(repeat)]
+            return pool.evaluate([spec.with_plant(p) for p in plants]), None
+        episodes = [pool.evaluate([spec])[0] for _ in range(repeat)]
         return episodes[-1], statistics.median(e.wall_time_s for e in episodes)
     finally:
         if pool is not None:
@@ -185,13 +185,14 @@ def main(argv=None):
         parser.error(f'--namespace must be absolute (like /w1), got {args.namespace!r}')
     config = controller_from_args(args, parser)
     plants = plant_set(*args.plants, base=scenario.plant_params()) if args.plants else None
+    spec = EpisodeSpec(scenario, config)
     if args.backend == 'twin':
-        episode, wall = (run_twin(scenario, config, args.repeat) if plants is None
-                         else (run_twin_plants(scenario, config, plants), None))
+        episode, wall = (run_twin(spec, args.repeat) if plants is None
+                         else (run_twin_plants(spec, plants), None))
     else:
         from cyl_arm_ga.ros_evaluation import NoWorkers
         try:
-            episode, wall = run_ros(scenario, config, args.repeat, args.namespace, plants)
+            episode, wall = run_ros(spec, args.repeat, args.namespace, plants)
         except NoWorkers as error:
             print(f'evaluate: {error}', file=sys.stderr)
             return 1

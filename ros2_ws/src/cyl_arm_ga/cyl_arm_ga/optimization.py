@@ -1,7 +1,11 @@
 """One optimizer run, from the first generation (or a checkpoint) to the result files.
 
-ROS-aware but node-agnostic: it is given the node, an executor to spin, and validated
-settings (see optimizer_node). The GA itself (cyl_arm_ga.ga) knows nothing of ROS.
+ROS-aware but node-agnostic: it is given the node (its logger and context, for the workers
+and the recorder), an executor to spin, validated settings (see optimizer_node) and the sink
+of its progress. Every generation is evaluated by a problem (cyl_arm_ga.problems): a
+TwinProblem or a RosProblem of the run's EpisodeSpec, the one value that says what every
+episode runs, on the twin and over ROS alike. The GA itself (cyl_arm_ga.ga) knows nothing
+of ROS.
 """
 
 import math
@@ -10,15 +14,17 @@ import time
 
 from std_msgs.msg import String
 
+from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga import GA
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.problems import RosProblem
+from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.strict_json import dumps
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.twin import twin_episode
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
@@ -55,6 +61,28 @@ def deployment_warning(scenario):
             f'-p mode:=lockstep);',
             'in a realtime loop they may diverge. Gains for a real loop (SPEC 5.1):',
             'ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)']
+
+
+def run_spec(scenario, settings):
+    """The EpisodeSpec of a run's episodes (its gains are each individual's): the scenario,
+    the law and boundary layer of the settings, the scenario's torque limit, SPEC 2's
+    reference, the scenario's plant and nominal model."""
+    template = ControllerConfig(genes=(1.0,) * 9, law=settings['law'],
+                                boundary_layer=settings['boundary_layer'],
+                                torque_limit=scenario.torque_limit)
+    return EpisodeSpec(scenario, template)
+
+
+def check_metrics(ros, twin):
+    """The largest relative difference between the metrics of an episode over ROS and on
+    the twin; VerificationError when it exceeds VERIFY_TOLERANCE."""
+    differences = {m: relative_difference(ros.metrics[m], twin.metrics[m]) for m in METRICS}
+    worst = max(differences, key=differences.get)
+    if differences[worst] > VERIFY_TOLERANCE:
+        raise VerificationError(
+            f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
+            f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
+    return differences[worst]
 
 
 class SilentSink:
@@ -103,8 +131,8 @@ class OptimizationRun:
             self.verified = []
         self.settings = settings
         self.scenario = get_scenario(settings['scenario']).with_model(settings['model'])
-        self.twin = Twin(self.scenario, law=settings['law'],
-                         boundary_layer=settings['boundary_layer'])
+        self.spec = run_spec(self.scenario, settings)
+        self.problem = TwinProblem(self.spec)  # over ROS: a RosProblem once the pool is open
         self.pool = None
         self.bag = None
         self.recorder = None
@@ -120,6 +148,8 @@ class OptimizationRun:
                                    s['worker_namespaces'], s['spawn_workers'],
                                    log_dir=self.directory.path,
                                    stall_timeout=s['stall_timeout'])
+            if s['evaluation'] == 'ros':
+                self.problem = RosProblem(self.spec, self.pool)
         if s['record'] != 'none':
             self._open_bag()
 
@@ -159,9 +189,8 @@ class OptimizationRun:
 
     # -- the run ---------------------------------------------------------------------------
     def config_of(self, genes):
-        return ControllerConfig(genes=tuple(float(v) for v in genes), law=self.settings['law'],
-                                boundary_layer=self.settings['boundary_layer'],
-                                torque_limit=self.scenario.torque_limit)
+        """The ControllerConfig of a gain set in this run (law, φ, torque limit)."""
+        return self.spec.with_genes(genes).controller
 
     def run(self):
         started = time.monotonic()
@@ -201,36 +230,38 @@ class OptimizationRun:
         return self.write_results(wall, final)
 
     def evaluate(self, population):
-        if self.settings['evaluation'] == 'twin':
-            fitness = self.twin.fitness(population)
-            for genes, value in zip(population, fitness):
-                if value >= DIVERGED_FITNESS:
-                    self._log_divergence('on the twin', genes, value)
-            return fitness
-        configs = [self.config_of(x) for x in population]
+        """The fitness of a generation, from the run's problem; one log line per diverged
+        episode, and over ROS with record 'all' each episode marked in the bag."""
+        if isinstance(self.problem, TwinProblem):
+            evaluation = self.problem(population)
+            for genes, episode in zip(population, evaluation.episodes):
+                if episode.diverged:
+                    self._log_divergence('on the twin', genes, episode.fitness)
+            return evaluation.fitness
         record = self.bag is not None and self.settings['record'] == 'all'
 
-        def finished(index, config, episode, namespace):
+        def finished(index, spec, episode, namespace):
             if episode.diverged:
                 self._log_divergence(
                     f'on {namespace} ({episode.reason} at t = {episode.diverged_at:g} s)',
-                    config.genes, episode.fitness)
+                    spec.controller.genes, episode.fitness)
             if record:
-                self._mark_episode(index, config, episode, namespace)
+                self._mark_episode(index, spec, episode, namespace)
 
-        episodes = self.pool.evaluate(configs, publish_diagnostics=record, on_episode=finished,
-                                      on_spin=self.recorder.drain if record else None)
+        evaluation = self.problem(population, publish_diagnostics=record, on_episode=finished,
+                                  on_spin=self.recorder.drain if record else None)
         if record:
             self.recorder.drain_until_quiet()
-        return [episode.fitness for episode in episodes]
+        return list(evaluation.fitness)
 
     def _log_divergence(self, where, genes, fitness):
         """One line per diverged episode: it costs the penalty fitness, the GA goes on."""
         gains = ', '.join(f'{name}={value:.4g}' for name, value in zip(GENE_NAMES, genes))
         self.node.get_logger().info(f'episode diverged {where}: fitness {fitness:g}, {gains}')
 
-    def _mark_episode(self, index, config, episode, namespace):
+    def _mark_episode(self, index, spec, episode, namespace):
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
+        config = spec.controller
         self.episodes_recorded += 1
         start_ns = episode.samples[0][0] if episode.samples else time.time_ns()
         marker = String(data=dumps({
@@ -244,11 +275,12 @@ class OptimizationRun:
 
     def verify(self, genes, record):
         """The gains over ROS against the twin: every metric equal to 1e-9 relative."""
-        config = self.config_of(genes)
+        spec = self.spec.with_genes(genes)
+        config = spec.controller
         if record and self.bag is not None and self.recorder is None:
             self._start_recorder()
         recording = record and self.recorder is not None
-        (ros,) = self.pool.evaluate([config], publish_diagnostics=record,
+        (ros,) = self.pool.evaluate([spec], publish_diagnostics=record,
                                     on_episode=self._mark_episode if recording else None,
                                     on_spin=self.recorder.drain if recording else None)
         drain_started = time.monotonic()
@@ -256,7 +288,7 @@ class OptimizationRun:
             self.recorder.drain_until_quiet()
         self.timing['recording_drain_s'] = time.monotonic() - drain_started
         self.timing['recorded'] = recording
-        twin = self.twin.episode(config.genes)
+        twin = twin_episode(spec)
         check = {'gains': genes_dict(config.genes), 'ros_fitness': ros.fitness,
                  'twin_fitness': twin.fitness, 'max_relative_difference': 0.0}
         if (ros.diverged, ros.reason, ros.diverged_at) != (twin.diverged, twin.reason,
@@ -265,15 +297,7 @@ class OptimizationRun:
                 f'over ROS diverged={ros.diverged} ({ros.reason} at {ros.diverged_at}), on '
                 f'the twin diverged={twin.diverged} ({twin.reason} at {twin.diverged_at}) '
                 f'for {check["gains"]}')
-        if not ros.diverged:
-            differences = {m: relative_difference(ros.metrics[m], twin.metrics[m])
-                           for m in METRICS}
-            worst = max(differences, key=differences.get)
-            check['max_relative_difference'] = differences[worst]
-            if differences[worst] > VERIFY_TOLERANCE:
-                raise VerificationError(
-                    f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
-                    f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
+        check['max_relative_difference'] = check_metrics(ros, twin)
         self.verified.append(check)
         self.node.get_logger().info(
             f'verified over ROS: fitness {ros.fitness:.10g}, twin {twin.fitness:.10g}, '
@@ -302,7 +326,7 @@ class OptimizationRun:
         ga, s = self.ga, self.settings
         best = self.config_of(ga.best_x)
         table2 = load_preset('table2')
-        table2_episode = self.twin.episode(table2.genes)
+        table2_episode = twin_episode(self.spec.with_genes(table2.genes))
         result = {
             'best_fitness': ga.best_f,
             'best_genes': genes_dict(best.genes),
@@ -319,7 +343,7 @@ class OptimizationRun:
             'law': s['law'],
             'boundary_layer': s['boundary_layer'],
             'ga_settings': {k: v for k, v in vars(ga.options).items()},
-            'best_metrics': self.twin.episode(best.genes).metrics,
+            'best_metrics': twin_episode(self.spec.with_genes(best.genes)).metrics,
             'table2': {'genes': genes_dict(table2.genes), 'fitness': table2_episode.fitness,
                        'diverged': table2_episode.diverged},
             'verification': self.verified,

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga import NSGA2
 from cyl_arm_ga.ga import NSGA2Options
 from cyl_arm_ga.twin import Twin
@@ -108,7 +109,9 @@ class PlantSetProblem:
     def __init__(self, scenario, plants, plant_seed):
         self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
         self.plants = plant_set(plant_seed, plants, base=self.scenario.plant_params())
-        self.twin = Twin(self.scenario, law='smc', plants=self.plants)
+        # the spec of every episode; the boundary layer is each individual's tenth gene
+        self.spec = EpisodeSpec(self.scenario, config_of([1.0] * 9 + [0.0], self.scenario))
+        self.twin = Twin.of(self.spec, plants=self.plants)
 
     def __call__(self, X):
         X = np.asarray(X, dtype=float)
@@ -122,10 +125,8 @@ class PlantSetProblem:
 
     def preset(self, name):
         """A preset's mean ISE, mean chattering and plants diverged on, on this set."""
-        config = load_preset(name)
-        twin = Twin(self.scenario, law=config.law, boundary_layer=config.boundary_layer,
-                    phi_s=config.phi_s, phi_r=config.phi_r, plants=self.plants)
-        result = twin.plant_set_objectives(np.asarray([config.genes]))
+        twin = Twin.of(EpisodeSpec(self.scenario, load_preset(name)), plants=self.plants)
+        result = twin.plant_set_objectives(np.asarray([twin.spec.controller.genes]))
         return {'mean_ise': float(result.ise.mean()),
                 'mean_chattering': float(result.chattering.mean()),
                 'diverged_plants': int(result.diverged.sum())}
@@ -242,8 +243,7 @@ def plant_set_metrics(config, scenario, seed=ACCEPTANCE_SEED, count=ACCEPTANCE_P
     many of them diverged."""
     scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
     plants = plant_set(seed, count, base=scenario.plant_params())
-    twin = Twin(scenario, law=config.law, boundary_layer=config.boundary_layer,
-                phi_s=config.phi_s, phi_r=config.phi_r, plants=plants)
+    twin = Twin.of(EpisodeSpec(scenario, config), plants=plants)
     episodes = [twin.episode(config.genes, plant=j) for j in range(count)]
     bounded = [e for e in episodes if not e.diverged]
 

@@ -15,19 +15,18 @@ import time
 
 import numpy as np
 
+from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga.ranking import hypervolume_2d
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.optimization import check_metrics
 from cyl_arm_ga.optimization import SilentSink
 from cyl_arm_ga.optimization import VerificationError
-from cyl_arm_ga.optimization import VERIFY_TOLERANCE
 from cyl_arm_ga.pareto import OBJECTIVES
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.twin import twin_episode
 
 
 HEADER_EVERY = 30
@@ -88,23 +87,15 @@ class ParetoRun:
     def verify(self, config):
         """The chosen gains over ROS against the twin, nominal plant: metrics to 1e-9."""
         self.pool.wait_ready()
-        (ros,) = self.pool.evaluate([config])
-        twin = Twin(self.tuning.problem.scenario, law=config.law,
-                    boundary_layer=config.boundary_layer).episode(config.genes)
+        spec = EpisodeSpec(self.tuning.problem.scenario, config)
+        (ros,) = self.pool.evaluate([spec])
+        twin = twin_episode(spec)
         check = {'ros_ise': ros.metrics.get('ise'), 'twin_ise': twin.metrics['ise'],
                  'max_relative_difference': 0.0, 'plant': 'nominal'}
         if ros.diverged != twin.diverged:
             raise VerificationError(f'over ROS diverged={ros.diverged}, on the twin '
                                     f'diverged={twin.diverged} for the chosen gains')
-        if not ros.diverged:
-            differences = {m: relative_difference(ros.metrics[m], twin.metrics[m])
-                           for m in METRICS}
-            worst = max(differences, key=differences.get)
-            check['max_relative_difference'] = differences[worst]
-            if differences[worst] > VERIFY_TOLERANCE:
-                raise VerificationError(
-                    f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
-                    f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
+        check['max_relative_difference'] = check_metrics(ros, twin)
         self.node.get_logger().info(
             f'verified over ROS: ISE {check["ros_ise"]:.10g}, twin {check["twin_ise"]:.10g}, '
             f'largest relative difference {check["max_relative_difference"]:.2g}')

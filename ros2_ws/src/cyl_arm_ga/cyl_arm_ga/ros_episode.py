@@ -13,7 +13,6 @@ episode.episode_from_states, as a bag's episodes are.
 """
 
 import math
-import struct
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -30,6 +29,7 @@ from std_srvs.srv import Trigger
 from cyl_arm_ga.episode import episode_from_states
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.episode import PAPER_REFERENCE
+from cyl_arm_ga.episode import stamp_ns
 from cyl_arm_ga.episode import states_problem
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import JOINT_STATES
@@ -58,13 +58,6 @@ NOMINAL_FIELDS = ('m1', 'm2', 'm3', 'I1', 'g')
 
 class WorkerFailure(Exception):
     """The worker did not complete the episode (dead, hung, or lost samples)."""
-
-
-def stamp_ns(raw):
-    """header.stamp of a CDR (little-endian) message with a std_msgs/Header first (a
-    JointState), without deserializing it."""
-    sec, nanosec = struct.unpack_from('<iI', raw, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 def decode_states(samples):

@@ -167,14 +167,20 @@ class Twin:
                 self.scenario.period_ns, self.scenario.substeps, self.scenario.steps,
                 self.delay, self.limit)
 
-    def fitness(self, population):
-        """ISE of each gain set in `population` (n, 9) on the scenario's plant;
-        DIVERGED_FITNESS where it diverged. Gain sets must be valid (b > 0, λ >= 0, finite):
-        the GA's bounds ensure it."""
+    def population(self, population):
+        """(ISE (n,), integrator status (n,), last step (n,)) of each gain set of
+        `population` (n, 9) on the spec's plant, from the population kernel."""
         genes = np.ascontiguousarray(population, dtype=float).reshape(-1, 9)
         n = genes.shape[0]
         ise, status, last_step = np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.int64)
         _one_episode_chunks(_population, genes, *self._args(), ise, status, last_step)
+        return ise, status, last_step
+
+    def fitness(self, population):
+        """ISE of each gain set in `population` (n, 9) on the scenario's plant;
+        DIVERGED_FITNESS where it diverged. Gain sets must be valid (b > 0, λ >= 0, finite):
+        the GA's bounds ensure it."""
+        ise, status, _ = self.population(population)
         return np.where(status == RUNNING, ise, DIVERGED_FITNESS)
 
     def plant_set_objectives(self, population, boundary_layers=None):

@@ -14,9 +14,10 @@ std_msgs/String JSON messages:
 
 An episode is found again from its marker: the worker's joint_states stream is cut where a
 state stamped t = 0 starts an episode (a reset), and the segment that starts closest to the
-marker's start time is the episode. Its metrics are computed from those states exactly as
-`RosEpisodeRunner._analyse` computes them live, so a report redrawn from the bag has the same
-numbers to the last bit.
+marker's start time is the episode. Its metrics are computed from those states by the
+analysis the live episode used (episode.episode_from_states, on the EpisodeSpec of the
+marker: its scenario, controller and reference, SPEC 2's when the marker names none), so a
+report redrawn from the bag has the same numbers to the last bit.
 """
 
 from dataclasses import asdict
@@ -25,12 +26,15 @@ from dataclasses import field
 import json
 import math
 import os
-import struct
 
 import numpy as np
 
 from cyl_arm_bag import BagReader
-from cyl_arm_ga.metrics import episode_metrics
+from cyl_arm_ga.episode import episode_from_states
+from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.episode import PAPER_REFERENCE
+from cyl_arm_ga.episode import stamp_ns
+from cyl_arm_ga.episode import states_problem
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.strict_json import json_safe
@@ -39,8 +43,8 @@ from cyl_arm_sim.interface import SMC_REFERENCE
 from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
 from cyl_arm_sim.scenarios import Scenario
-from cyl_arm_smc.reference import paper_reference
-from cyl_arm_smc.reference import reference_samples
+from cyl_arm_smc.laws import ControllerConfig
+from cyl_arm_smc.reference import Sine
 
 
 RUN_TOPIC = '/compare/run'
@@ -71,12 +75,6 @@ def scenario_from_record(record):
     values['disturbances'] = tuple(values.get('disturbances') or ())
     values['plant_scale'] = dict(values.get('plant_scale') or {})
     return Scenario(**values)
-
-
-def stamp_ns(raw):
-    """header.stamp of a CDR (little-endian) message with a std_msgs/Header first."""
-    sec, nanosec = struct.unpack_from('<iI', raw, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 @dataclass
@@ -172,28 +170,32 @@ def _decode(segment, fields=('position',)):
                     for f in fields]
 
 
+def marker_spec(marker, scenario):
+    """The EpisodeSpec of an episode marker: its scenario, gains, law and scales, and its
+    reference (a list of sine parameter dicts; none: SPEC 2's)."""
+    controller = ControllerConfig(
+        genes=tuple(marker['gains'].values()), law=marker.get('law', 'smc'),
+        boundary_layer=marker.get('boundary_layer', 0.0), phi_s=marker.get('phi_s', 0.05),
+        phi_r=marker.get('phi_r', 500.0))
+    reference = marker.get('reference')
+    return EpisodeSpec(scenario, controller, reference=PAPER_REFERENCE if reference is None
+                       else tuple(Sine(**joint) for joint in reference))
+
+
 def episode_from_segment(marker, scenario, segment, signals=None):
     """The episode of `marker` from its recorded joint_states segment."""
-    problems = []
     stamps, (positions, efforts) = _decode(segment, ('position', 'effort'))
-    expected = np.arange(len(stamps)) * scenario.period_ns
-    if not np.array_equal(stamps, expected):
-        problems.append('recorded states missing or out of order')
-    states = len(stamps)
-    K = scenario.steps
-    metrics = {}
-    if not marker['diverged']:
-        if states < K + 1:
-            problems.append(f'the bag holds {states} of the episode\'s {K + 1} states')
-        else:
-            # As RosEpisodeRunner._analyse: e_k from the stamps, τ_k from the state k+1.
-            t = stamps[:K] / 1e9
-            e = reference_samples(t, paper_reference()) - positions[:K]
-            metrics = episode_metrics(t, e, efforts[1:K + 1], scenario.dt, scenario.duration,
-                                      scenario.error_window_start)
+    spec = marker_spec(marker, scenario)
+    problem = states_problem(spec, stamps, marker['diverged'])
+    metrics = {}  # a diverged episode's row shows its divergence, not its metrics
+    if not problem and not marker['diverged']:
+        # As the live episode (RosEpisodeRunner.result): the one analysis of a stream.
+        metrics = episode_from_states(spec, stamps, positions, efforts,
+                                      marker['diverged']).metrics
     episode = RecordedEpisode(marker=marker, scenario=scenario, metrics=metrics,
                               t=stamps / 1e9, q=positions, tau=efforts[1:],
-                              signals=signals or {}, problems=problems)
+                              signals=signals or {},
+                              problems=[f'recorded {problem}'] if problem else [])
     live = marker.get('metrics') or {}
     if metrics and live:
         episode.live_difference = max(relative_difference(metrics[m], live[m])
