@@ -10,30 +10,27 @@ of ROS.
 
 import math
 import os
+import sys
 import time
 
 from std_msgs.msg import String
 
-from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga import GA
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.problems import RosProblem
 from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.recording import WorkerTap
-from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.run_directory import RunDirectory
+from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
+from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import twin_episode
-from cyl_arm_sim.scenarios import get_scenario
-from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import load_preset
 
 
 VERIFY_TOLERANCE = 1e-9
 HEADER_EVERY = 30  # generations, as MATLAB's iterative display
-SETTINGS_OF_THE_RUN = ('scenario', 'model', 'law', 'boundary_layer', 'seed', 'evaluation')
 
 
 class VerificationError(Exception):
@@ -63,16 +60,6 @@ def deployment_warning(scenario):
             'ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)']
 
 
-def run_spec(scenario, settings):
-    """The EpisodeSpec of a run's episodes (its gains are each individual's): the scenario,
-    the law and boundary layer of the settings, the scenario's torque limit, SPEC 2's
-    reference, the scenario's plant and nominal model."""
-    template = ControllerConfig(genes=(1.0,) * 9, law=settings['law'],
-                                boundary_layer=settings['boundary_layer'],
-                                torque_limit=scenario.torque_limit)
-    return EpisodeSpec(scenario, template)
-
-
 def check_metrics(ros, twin):
     """The largest relative difference between the metrics of an episode over ROS and on
     the twin; VerificationError when it exceeds VERIFY_TOLERANCE."""
@@ -83,6 +70,18 @@ def check_metrics(ros, twin):
             f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
             f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
     return differences[worst]
+
+
+class _PrintLogger:
+    """A logger for a run given none: warnings and errors to stderr, the rest dropped."""
+
+    def info(self, text):
+        pass
+
+    def warning(self, text):
+        print(f'[WARN] {text}', file=sys.stderr)
+
+    error = warning
 
 
 class SilentSink:
@@ -103,53 +102,45 @@ class SilentSink:
 class OptimizationRun:
     objective = 'ise'
 
-    def __init__(self, node, executor, settings, out=print, sink=None):
-        """`node` lends its logger, context and graph to the workers; progress goes to
-        `sink` (the optimizer node's topics, by default nowhere)."""
-        self.node = node
-        self.executor = executor
+    def __init__(self, problem, start, out=print, sink=None, logger=None, pool=None):
+        """A GA run on `problem` (a TwinProblem or RosProblem of start.spec, or any problem
+        of cyl_arm_ga.problems) from `start` (start_run). `pool` (ros_evaluation.WorkerPool,
+        the run owns and closes it) serves the verification and the recording over ROS;
+        progress goes to `sink` (the optimizer node's topics, by default nowhere)."""
+        self.problem = problem
+        self.spec = problem.spec
+        self.scenario = self.spec.scenario
+        self.pool = pool
         self.out = out
         self.sink = sink if sink is not None else SilentSink()
-        self.directory = RunDirectory(settings['output_dir'])
-        resume = settings['resume']
-        self.directory.prepare(resume)
-        if resume:
-            checkpoint = self.directory.read_checkpoint()
-            stored = checkpoint['settings']
-            stored.setdefault('model', '')  # a checkpoint from before the model setting
-            changed = [k for k in SETTINGS_OF_THE_RUN if stored.get(k) != settings.get(k)]
-            if changed:
-                node.get_logger().warning(
-                    f'resume: keeping the run\'s own {", ".join(changed)} from its checkpoint')
-            settings = dict(settings, **{k: stored[k] for k in SETTINGS_OF_THE_RUN})
-            self.ga = GA.from_state_dict(checkpoint['ga'])
-            self.elapsed_before = checkpoint['elapsed_s']
-            self.verified = checkpoint.get('verified', [])
+        self.logger = logger if logger is not None else _PrintLogger()
+        self.directory = start.directory
+        self.settings = settings = start.settings
+        if start.checkpoint is not None:
+            self.ga = GA.from_state_dict(start.checkpoint['ga'])
+            self.elapsed_before = start.checkpoint['elapsed_s']
+            self.verified = start.checkpoint.get('verified', [])
         else:
             self.ga = GA(settings['ga'])
             self.elapsed_before = 0.0
             self.verified = []
-        self.settings = settings
-        self.scenario = get_scenario(settings['scenario']).with_model(settings['model'])
-        self.spec = run_spec(self.scenario, settings)
-        self.problem = TwinProblem(self.spec)  # over ROS: a RosProblem once the pool is open
-        self.pool = None
         self.bag = None
         self.recorder = None
         self.episodes_recorded = 0
         self.timing = {}
 
+    @classmethod
+    def on_twin(cls, settings, out=print, logger=None):
+        """A run that needs no ROS (evaluation twin, verify and record none), e.g. a study's."""
+        start = start_run(settings, logger or _PrintLogger())
+        if start.needs_ros:
+            raise ValueError('a run on the twin alone needs evaluation twin, verify none and '
+                             'record none')
+        return cls(TwinProblem(start.spec), start, out=out, logger=logger)
+
     # -- resources -------------------------------------------------------------------------
     def open(self):
         s = self.settings
-        needs_ros = s['evaluation'] == 'ros' or s['verify'] != 'none' or s['record'] != 'none'
-        if needs_ros:
-            self.pool = WorkerPool(self.node, self.executor, self.scenario,
-                                   s['worker_namespaces'], s['spawn_workers'],
-                                   log_dir=self.directory.path,
-                                   stall_timeout=s['stall_timeout'])
-            if s['evaluation'] == 'ros':
-                self.problem = RosProblem(self.spec, self.pool)
         if s['record'] != 'none':
             self._open_bag()
 
@@ -161,7 +152,7 @@ class OptimizationRun:
             path = self.directory.file(name)
             if not os.path.isfile(os.path.join(path, 'metadata.yaml')):
                 reindex(path)  # a killed run's bag: recover it, then start another
-                self.node.get_logger().info(f'recovered the bag of the interrupted run: {path}')
+                self.logger.info(f'recovered the bag of the interrupted run: {path}')
             n += 1
             name = f'bag_resumed_{n}'
         self.bag = BagWriter(self.directory.file(name), flush_interval=1.0,
@@ -169,9 +160,9 @@ class OptimizationRun:
                                           'cyl_arm.seed': str(self.settings['seed'])})
 
     def _start_recorder(self):
-        self.recorder = WorkerTap(self.node.context, self.bag, list(self.pool.runners),
+        self.recorder = WorkerTap(self.pool.node.context, self.bag, list(self.pool.runners),
                                   parameter_events=True)
-        self.recorder.open(self.executor.spin_once, self.node.get_logger())
+        self.recorder.open(self.pool.executor.spin_once, self.logger)
 
     def close(self):
         """Close the recorder, the workers and the bag, each even if another one fails."""
@@ -183,7 +174,7 @@ class OptimizationRun:
             try:
                 resource.close()
             except OSError as error:  # a full disk: the bag stays as a killed run's would
-                self.node.get_logger().error(
+                self.logger.error(
                     f'could not close the {what} ({error}); a bag left without '
                     f'metadata.yaml is recovered by `resume` (or reindex)')
 
@@ -232,7 +223,7 @@ class OptimizationRun:
     def evaluate(self, population):
         """The fitness of a generation, from the run's problem; one log line per diverged
         episode, and over ROS with record 'all' each episode marked in the bag."""
-        if isinstance(self.problem, TwinProblem):
+        if not isinstance(self.problem, RosProblem):
             evaluation = self.problem(population)
             for genes, episode in zip(population, evaluation.episodes):
                 if episode.diverged:
@@ -257,7 +248,7 @@ class OptimizationRun:
     def _log_divergence(self, where, genes, fitness):
         """One line per diverged episode: it costs the penalty fitness, the GA goes on."""
         gains = ', '.join(f'{name}={value:.4g}' for name, value in zip(GENE_NAMES, genes))
-        self.node.get_logger().info(f'episode diverged {where}: fitness {fitness:g}, {gains}')
+        self.logger.info(f'episode diverged {where}: fitness {fitness:g}, {gains}')
 
     def _mark_episode(self, index, spec, episode, namespace):
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
@@ -299,7 +290,7 @@ class OptimizationRun:
                 f'for {check["gains"]}')
         check['max_relative_difference'] = check_metrics(ros, twin)
         self.verified.append(check)
-        self.node.get_logger().info(
+        self.logger.info(
             f'verified over ROS: fitness {ros.fitness:.10g}, twin {twin.fitness:.10g}, '
             f'largest relative difference {check["max_relative_difference"]:.2g}')
         return {'ros': ros, 'twin': twin, 'check': check}

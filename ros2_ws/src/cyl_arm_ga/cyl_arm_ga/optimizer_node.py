@@ -38,9 +38,13 @@ from cyl_arm_ga.pareto import DEFAULT_SCENARIO
 from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto_run import pareto_summary
 from cyl_arm_ga.pareto_run import ParetoRun
+from cyl_arm_ga.problems import RosProblem
+from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.ros_evaluation import NoWorkers
+from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_ga.run_start import start_run
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
@@ -310,7 +314,9 @@ def summary(result, directory):
 
 
 def make_run(node, executor, settings, out):
-    """The run of the objective asked for, or, to resume, of the checkpoint's objective."""
+    """The run of the objective asked for, or, to resume, of the checkpoint's objective;
+    for objective ise the node builds its problem (on the twin or over ROS) and, when the
+    run needs them, its workers."""
     objective = settings['objective']
     if settings['resume']:
         try:
@@ -321,7 +327,22 @@ def make_run(node, executor, settings, out):
     if objective == 'pareto':
         settings.setdefault('pareto', ParetoSettings())
         return ParetoRun(node, executor, settings, out, sink=NodeSink(node))
-    return OptimizationRun(node, executor, settings, out, sink=NodeSink(node))
+    start = start_run(settings, node.get_logger())
+    s = start.settings
+    pool = None
+    if start.needs_ros:
+        pool = WorkerPool(node, executor, start.scenario, s['worker_namespaces'],
+                          s['spawn_workers'], log_dir=start.directory.path,
+                          stall_timeout=s['stall_timeout'])
+    try:
+        problem = RosProblem(start.spec, pool) if s['evaluation'] == 'ros' else \
+            TwinProblem(start.spec)
+        return OptimizationRun(problem, start, out, sink=NodeSink(node),
+                               logger=node.get_logger(), pool=pool)
+    except BaseException:
+        if pool is not None:
+            pool.close()
+        raise
 
 
 def _stopped(stop, run):

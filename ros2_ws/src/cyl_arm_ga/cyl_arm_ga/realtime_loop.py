@@ -27,12 +27,18 @@ from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_READER_QOS
+from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.simulator import DIVERGED
+from cyl_arm_sim.simulator import READY
 
 
 START_TIMEOUT = 60.0  # s: the first start compiles the numba kernels if not cached
 SETTLE = 1.0          # s after the graph is wired, for the sim and smc to see each other
 TAIL = 1.0            # s of wall time past the duration (the sim keeps the wall clock)
+
+
+def _values(status):
+    return {kv.key: kv.value for kv in status.values}
 
 
 class _Loop:
@@ -65,14 +71,26 @@ class _Loop:
                 and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 1)
 
     def reset(self):
+        """Reset the sim; returns the number of the episode it started, as `sim/status`
+        announces it (the status of step 0 that the reset publishes)."""
+        before = self.announced()
         future = self.reset_client.call_async(Trigger.Request())
-        if not self.spin_until(future.done, START_TIMEOUT):
-            raise RuntimeError(f'{self.ns}/{SIM_RESET} did not answer')
-        return int(future.result().message.rpartition('episode ')[2].rstrip(')'))
+        if not self.spin_until(lambda: future.done() and self.announced() > before,
+                               START_TIMEOUT):
+            raise RuntimeError(f'{self.ns}/{SIM_RESET} did not answer, or {self.ns}/'
+                               f'{SIM_STATUS} announced no new episode')
+        if not future.result().success:
+            raise RuntimeError(f'{self.ns}/sim refused the reset: {future.result().message}')
+        return self.announced()
+
+    def announced(self):
+        """The newest episode a reset's status announced (-1: none yet)."""
+        return max((int(values[EPISODE_KEY]) for values in map(_values, self.statuses)
+                    if values.get(STEP_KEY) == '0' and values.get(STATUS_KEY) == READY),
+                   default=-1)
 
     def divergence(self, episode):
-        for msg in self.statuses:
-            values = {kv.key: kv.value for kv in msg.values}
+        for values in map(_values, self.statuses):
             if values.get(EPISODE_KEY) == str(episode) and values.get(STATUS_KEY) == DIVERGED:
                 return values.get(REASON_KEY, DIVERGED)
         return ''

@@ -53,15 +53,15 @@ def base_scenario(name, scenarios=None):
 
 
 def run_ga(node, executor, scenario, directory, seed, quick, out=print):
-    """A fresh GA run on the twin with the optimizer's settings (its defaults and checks,
-    no node of its own: `node` lends its logger); returns (result, history)."""
+    """A fresh GA run on the twin with the optimizer's settings (its defaults and checks;
+    no node and no ROS: `node` lends its logger); returns (result, history)."""
     from cyl_arm_ga.optimizer_node import default_settings
     from cyl_arm_ga.optimizer_node import validate_settings
     values = {'scenario': scenario, 'output_dir': directory, 'seed': seed,
               'evaluation': 'twin', 'verify': 'none', 'record': 'none',
               **(QUICK_GA if quick else {})}
     settings = validate_settings({**default_settings(), **values}, node.get_namespace())
-    run = OptimizationRun(node, executor, settings, out=out)
+    run = OptimizationRun.on_twin(settings, out=out, logger=node.get_logger())
     try:
         run.open()
         result = run.run()

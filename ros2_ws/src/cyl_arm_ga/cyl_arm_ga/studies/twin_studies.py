@@ -20,6 +20,8 @@ import numpy as np
 from cyl_arm_ga.ga import GA
 from cyl_arm_ga.ga import GAOptions
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.problems import ChatteringWeightedProblem
+from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.twin import Twin
 from cyl_arm_smc.laws import GENE_NAMES
 
@@ -73,16 +75,16 @@ def robustness_study(scenarios, controllers, n, seed=0, mass_range=MASS_RANGE,
     return result
 
 
-class ChatteringFitness:
+class ChatteringFitness(ChatteringWeightedProblem):
     """F = ISE + w_c·chattering + w_τ·Σ_i tau_peak_i of each gain set in X (n, 9), from twin
-    episodes; DIVERGED_FITNESS where an episode diverged. Keeps every evaluated point."""
+    episodes (problems.ChatteringWeightedProblem over a whole-episode TwinProblem), as the
+    GA takes it: the fitness array; DIVERGED_FITNESS where an episode diverged. Keeps every
+    evaluated point."""
 
     def __init__(self, twin, chattering_weight, torque_weight=0.0):
-        if chattering_weight < 0.0 or torque_weight < 0.0:
-            raise ValueError('fitness weights must be >= 0')
+        super().__init__(TwinProblem(twin.spec, whole=True, twin=twin), chattering_weight,
+                         torque_weight)
         self.twin = twin
-        self.chattering_weight = chattering_weight
-        self.torque_weight = torque_weight
         self.points = []  # (ise, chattering) of every episode that did not diverge
 
     def terms(self, genes):
@@ -90,18 +92,14 @@ class ChatteringFitness:
         episode = self.twin.episode(genes)
         if episode.diverged:
             return DIVERGED_FITNESS, None, None, True
-        m = episode.metrics
-        fitness = (m['ise'] + self.chattering_weight * m['chattering']
-                   + self.torque_weight * sum(m['tau_peak_per_joint']))
-        return fitness, m['ise'], m['chattering'], False
+        return self.weighted(episode), episode.metrics['ise'], episode.metrics['chattering'], \
+            False
 
     def __call__(self, population):
-        fitness = np.empty(len(population))
-        for n, genes in enumerate(np.asarray(population, dtype=float)):
-            fitness[n], ise, chattering, diverged = self.terms(genes)
-            if not diverged:
-                self.points.append((ise, chattering))
-        return fitness
+        evaluation = super().__call__(population)
+        self.points += [(e.metrics['ise'], e.metrics['chattering'])
+                        for e in evaluation.episodes if not e.diverged]
+        return evaluation.fitness
 
 
 def tradeoff_study(scenario, weights=DEFAULT_WEIGHTS, torque_weight=0.0, population_size=20,
