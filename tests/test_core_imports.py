@@ -16,7 +16,8 @@ import cyl_arm_smc
 
 
 CORES = ('cyl_arm_sim.model', 'cyl_arm_sim.integrator', 'cyl_arm_sim.scenarios',
-         'cyl_arm_smc.reference', 'cyl_arm_smc.laws', 'cyl_arm_ga.metrics', 'cyl_arm_ga.twin')
+         'cyl_arm_smc.reference', 'cyl_arm_smc.laws', 'cyl_arm_ga.metrics', 'cyl_arm_ga.twin',
+         'cyl_arm_ga.episode', 'cyl_arm_ga.problems')
 
 # Imports every core, optionally runs a short episode through them (numba compiles or loads
 # from its cache lazily, so the call paths are exercised too), then lists the forbidden

@@ -23,6 +23,7 @@ from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
 from cyl_arm_ga.run_start import start_run
+from cyl_arm_ga.run_summary import deployment_warning
 from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import twin_episode
 from cyl_arm_smc.laws import GENE_NAMES
@@ -39,25 +40,6 @@ class VerificationError(Exception):
 
 def genes_dict(genes):
     return {name: float(value) for name, value in zip(GENE_NAMES, genes)}
-
-
-def tuned_for_deployment(scenario):
-    """Whether gains tuned in `scenario` met the delay and limits of a real loop (SPEC 4.1)."""
-    return (getattr(scenario, 'actuation_delay', 0) >= 1
-            and all(math.isfinite(v) for v in getattr(scenario, 'actuator_limit', [math.inf])))
-
-
-def deployment_warning(scenario):
-    """Lines that say where gains tuned without delay and limits may run, and how to tune
-    gains that a real loop can run; empty for a deployment scenario."""
-    if tuned_for_deployment(scenario):
-        return []
-    return [f'Tuned without actuation delay or actuator limits (scenario {scenario.name}): '
-            f'run these gains only in the',
-            f'lockstep loop (ros2 run cyl_arm_sim sim --ros-args -p scenario:={scenario.name} '
-            f'-p mode:=lockstep);',
-            'in a realtime loop they may diverge. Gains for a real loop (SPEC 5.1):',
-            'ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)']
 
 
 def check_metrics(ros, twin):
@@ -349,24 +331,3 @@ class OptimizationRun:
                              'ros2 run cyl_arm_smc smc --ros-args --params-file '
                              'best_gains.yaml']))
         return result
-
-
-def timing_lines(result):
-    """Where the run's seconds went and what the verification over ROS found."""
-    timing = result.get('timing') or {}
-    if 'search_s' not in timing:
-        return []
-    parts = [f'search {timing["search_s"]:.1f} s']
-    if timing.get('workers_ready_s', 0.0) >= 0.05:
-        parts.insert(0, f'workers ready {timing["workers_ready_s"]:.1f} s')
-    if 'verification_s' in timing:
-        what = 'verified and recorded episode' if timing.get('recorded') else 'verification'
-        parts.append(f'{what} over ROS {timing["verification_s"]:.1f} s')
-        if timing.get('recorded'):
-            parts[-1] += f' (bag drained {timing["recording_drain_s"]:.2f} s after it)'
-    lines = ['  Time: ' + ', '.join(parts)]
-    for check in result.get('verification', [])[-1:]:
-        lines.append(f'  Verified over ROS (lockstep): fitness {check["ros_fitness"]:.10g}, '
-                     f'twin {check["twin_fitness"]:.10g}, largest relative difference of the '
-                     f'metrics {check["max_relative_difference"]:.2g}')
-    return lines

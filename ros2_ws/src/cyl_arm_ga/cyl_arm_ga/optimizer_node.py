@@ -28,9 +28,7 @@ from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.optimization import deployment_warning
 from cyl_arm_ga.optimization import OptimizationRun
-from cyl_arm_ga.optimization import timing_lines
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
 from cyl_arm_ga.pareto import DEFAULT_POPULATION
@@ -45,8 +43,8 @@ from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
 from cyl_arm_ga.run_start import start_run
+from cyl_arm_ga.run_summary import summary
 from cyl_arm_sim.model import MODELS
-from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import GENE_NAMES
 
@@ -284,33 +282,6 @@ def _pareto_settings(s, need):
     except ValueError as error:
         raise SettingsError(str(error)) from None
     return s
-
-
-def summary(result, directory):
-    """What `make run` ends with: the best gains next to the paper's, and where to look."""
-    table2 = result['table2']
-    lines = ['', f'Best gains ({result["scenario"]}, seed {result["seed"]}) next to the '
-             "paper's Table 2:", f'  {"gene":8} {"GA (this run)":>14} {"Table 2":>10}']
-    for name in GENE_NAMES:
-        lines.append(f'  {name:8} {result["best_genes"][name]:14.6g} '
-                     f'{table2["genes"][name]:10.6g}')
-    table2_ise = 'diverged' if table2['diverged'] else f'{table2["fitness"]:.6g}'
-    ratio = ('' if table2['diverged'] else
-             f' ({result["best_fitness"] / table2["fitness"]:.3f} × Table 2)')
-    lines += [f'  ISE in {result["scenario"]}: GA {result["best_fitness"]:.6g}{ratio}, '
-              f'Table 2 {table2_ise}',
-              f'  {result["message"]} {result["generations"]} generations, '
-              f'{result["evaluations"]} evaluations, {result["wall_time_s"]:.1f} s',
-              *timing_lines(result),
-              f'Run directory: {directory}',
-              '  result.json, history.csv, best_gains.yaml, checkpoint.json'
-              + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else '')]
-    lines += [f'  {line}' for line in deployment_warning(get_scenario(result['scenario']))]
-    lines.append(f'  ros2 run cyl_arm_smc smc --ros-args --params-file '
-                 f'{os.path.join(directory, "best_gains.yaml")}')
-    if os.path.isdir(os.path.join(directory, 'bag')):
-        lines.append(f'  ros2 bag info {os.path.join(directory, "bag")}')
-    return '\n'.join(lines)
 
 
 def make_run(node, executor, settings, out):

@@ -2,7 +2,8 @@
 (n, 9) of gain sets and returns an Evaluation, the fitness (n,) plus the episodes it ran.
 
 - TwinProblem: every individual an episode of one EpisodeSpec on the twin (the population
-  kernel, in parallel; its episodes carry the ISE, the fitness of SPEC 5).
+  kernel, in parallel; its episodes carry the ISE, the fitness of SPEC 5, of those that
+  did not diverge).
 - RosProblem: the same episodes over ROS, on a pool of sim + smc workers
   (ros_evaluation.WorkerPool), each individual's spec sent whole to a worker.
 - ChatteringWeightedProblem: F = ISE + w_c·chattering + w_τ·Σ_i tau_peak_i over the whole
@@ -42,8 +43,8 @@ def _genes(population):
 class TwinProblem:
     """Episodes of `spec` with each gain set of the population, on the twin. With
     `whole=False` (the GA's) the population kernel runs them, and each Episode carries the
-    ISE only (metrics {'ise'}, no traces); `whole=True` runs Twin.episode for each, with
-    every metric of SPEC 3 and the traces."""
+    ISE only (metrics {'ise'}, none when it diverged; no traces); `whole=True` runs
+    Twin.episode for each, with every metric of SPEC 3 and the traces."""
 
     def __init__(self, spec, whole=False, twin=None):
         self.spec = spec
@@ -57,7 +58,9 @@ class TwinProblem:
             return Evaluation(np.array([e.fitness for e in episodes]), episodes)
         ise, status, last = self.twin.population(genes)
         period_ns = self.spec.scenario.period_ns
-        episodes = [Episode(metrics={'ise': float(value)}, diverged=bool(code != RUNNING),
+        # the kernel's ISE of a diverged episode includes its failing step: not reported
+        episodes = [Episode(metrics={} if code != RUNNING else {'ise': float(value)},
+                            diverged=bool(code != RUNNING),
                             reason=STATUS_REASONS[int(code)],
                             diverged_at=step_time(int(k), period_ns) if code != RUNNING
                             else None, steps=int(k))
