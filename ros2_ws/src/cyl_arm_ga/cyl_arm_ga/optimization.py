@@ -54,7 +54,7 @@ def check_metrics(ros, twin):
     return differences[worst]
 
 
-class _PrintLogger:
+class PrintLogger:
     """A logger for a run given none: warnings and errors to stderr, the rest dropped."""
 
     def info(self, text):
@@ -95,7 +95,7 @@ class OptimizationRun:
         self.pool = pool
         self.out = out
         self.sink = sink if sink is not None else SilentSink()
-        self.logger = logger if logger is not None else _PrintLogger()
+        self.logger = logger if logger is not None else PrintLogger()
         self.directory = start.directory
         self.settings = settings = start.settings
         if start.checkpoint is not None:
@@ -114,7 +114,7 @@ class OptimizationRun:
     @classmethod
     def on_twin(cls, settings, out=print, logger=None):
         """A run that needs no ROS (evaluation twin, verify and record none), e.g. a study's."""
-        start = start_run(settings, logger or _PrintLogger())
+        start = start_run(settings, logger or PrintLogger())
         if start.needs_ros:
             raise ValueError('a run on the twin alone needs evaluation twin, verify none and '
                              'record none')

@@ -297,7 +297,12 @@ def make_run(node, executor, settings, out):
             pass   # RunDirectory.prepare says what is wrong with the directory
     if objective == 'pareto':
         settings.setdefault('pareto', ParetoSettings())
-        return ParetoRun(node, executor, settings, out, sink=NodeSink(node))
+
+        def workers(scenario, namespaces, log_dir):
+            return WorkerPool(node, executor, scenario, namespaces, settings['spawn_workers'],
+                              log_dir=log_dir, stall_timeout=settings['stall_timeout'])
+        return ParetoRun(settings, out, sink=NodeSink(node), logger=node.get_logger(),
+                         workers=workers)
     start = start_run(settings, node.get_logger())
     s = start.settings
     pool = None

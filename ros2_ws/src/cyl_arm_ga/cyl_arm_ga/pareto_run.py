@@ -1,8 +1,8 @@
 """One `objective:=pareto` optimizer run: the deployment tuning (cyl_arm_ga.pareto) with the
 run directory, the per-generation display and progress topics, checkpoint and resume.
 
-Node-agnostic like optimization.OptimizationRun: it is given the node (for its logger and
-the workers), an executor, validated settings and the sink of its progress (the node's).
+Node-agnostic like optimization.OptimizationRun: it is given validated settings, the sink
+of its progress, a logger and, to verify over ROS, the workers, all from the optimizer node.
 The search runs on the twin; with `verify` (default 'final') the chosen gains are run once
 more over ROS, on a spawned sim + smc worker in lockstep on the nominal plant, and every
 metric is checked against the twin's to 1e-9 relative. The worker starts with the run, so it
@@ -18,13 +18,13 @@ import numpy as np
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga.ranking import hypervolume_2d
 from cyl_arm_ga.optimization import check_metrics
+from cyl_arm_ga.optimization import PrintLogger
 from cyl_arm_ga.optimization import SilentSink
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import OBJECTIVES
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
-from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.twin import twin_episode
 
@@ -43,10 +43,12 @@ def genes_dict(genes):
 class ParetoRun:
     objective = 'pareto'
 
-    def __init__(self, node, executor, settings, out=print, sink=None):
-        """settings: the node's validated settings, with settings['pareto'] a ParetoSettings."""
-        self.node = node
-        self.executor = executor
+    def __init__(self, settings, out=print, sink=None, logger=None, workers=None):
+        """settings: the node's validated settings, with settings['pareto'] a ParetoSettings;
+        workers(scenario, namespaces, log_dir) starts the verification's WorkerPool (the
+        node's; needed when settings['verify'] is not 'none')."""
+        self.logger = logger if logger is not None else PrintLogger()
+        self.workers = workers
         self.sink = sink if sink is not None else SilentSink()
         self.settings = settings
         self.pool = None
@@ -60,7 +62,7 @@ class ParetoRun:
             stored = checkpoint['settings']
             changed = [k for k in RUN_SETTINGS if stored.get(k) != getattr(pareto, k)]
             if changed:
-                node.get_logger().warning(
+                self.logger.warning(
                     f'resume: keeping the run\'s own {", ".join(changed)} from its checkpoint')
             pareto = type(pareto)(**stored)
             state, self.elapsed_before = checkpoint['nsga2'], checkpoint['elapsed_s']
@@ -74,10 +76,10 @@ class ParetoRun:
         """Start the verification worker (the plant set itself is evaluated on the twin)."""
         s = self.settings
         if s['verify'] != 'none':
-            self.pool = WorkerPool(self.node, self.executor, self.tuning.problem.scenario,
-                                   s['worker_namespaces'][:1], s['spawn_workers'],
-                                   log_dir=self.directory.path,
-                                   stall_timeout=s['stall_timeout'])
+            if self.workers is None:
+                raise ValueError('verify over ROS needs the workers of a node')
+            self.pool = self.workers(self.tuning.problem.scenario,
+                                     s['worker_namespaces'][:1], self.directory.path)
 
     def close(self):
         pool, self.pool = self.pool, None
@@ -96,7 +98,7 @@ class ParetoRun:
             raise VerificationError(f'over ROS diverged={ros.diverged}, on the twin '
                                     f'diverged={twin.diverged} for the chosen gains')
         check['max_relative_difference'] = check_metrics(ros, twin)
-        self.node.get_logger().info(
+        self.logger.info(
             f'verified over ROS: ISE {check["ros_ise"]:.10g}, twin {check["twin_ise"]:.10g}, '
             f'largest relative difference {check["max_relative_difference"]:.2g}')
         return check
