@@ -1,11 +1,12 @@
 """One optimizer run, from the first generation (or a checkpoint) to the result files.
 
-ROS-aware but node-agnostic: it is given the node (its logger and context, for the workers
-and the recorder), an executor to spin, validated settings (see optimizer_node) and the sink
-of its progress. Every generation is evaluated by a problem (cyl_arm_ga.problems): a
-TwinProblem or a RosProblem of the run's EpisodeSpec, the one value that says what every
-episode runs, on the twin and over ROS alike. The GA itself (cyl_arm_ga.ga) knows nothing
-of ROS.
+Node-agnostic: the optimizer node (optimizer_node.make_run) gives it the problem that
+evaluates every generation (cyl_arm_ga.problems: a TwinProblem or a RosProblem of the run's
+EpisodeSpec, the one value that says what every episode runs, on the twin and over ROS
+alike), where the run starts (run_start: directory, settings, checkpoint), the sink of its
+progress, a logger and, when the run verifies or records over ROS, its workers. A run on
+the twin alone needs no ROS at all (OptimizationRun.on_twin). The GA itself
+(cyl_arm_ga.ga) knows nothing of ROS.
 """
 
 import math
