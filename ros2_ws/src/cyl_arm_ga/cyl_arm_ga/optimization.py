@@ -1,33 +1,38 @@
 """One optimizer run, from the first generation (or a checkpoint) to the result files.
 
-ROS-aware but node-agnostic: it is given the node, an executor to spin, and validated
-settings (see optimizer_node). The GA itself (cyl_arm_ga.ga) knows nothing of ROS.
+Node-agnostic: the optimizer node (optimizer_node.make_run) gives it the problem that
+evaluates every generation (cyl_arm_ga.problems: a TwinProblem or a RosProblem of the run's
+EpisodeSpec, the one value that says what every episode runs, on the twin and over ROS
+alike), where the run starts (run_start: directory, settings, checkpoint), the sink of its
+progress, a logger and, when the run verifies or records over ROS, its workers. A run on
+the twin alone needs no ROS at all (OptimizationRun.on_twin). The GA itself
+(cyl_arm_ga.ga) knows nothing of ROS.
 """
 
 import math
 import os
+import sys
 import time
 
 from std_msgs.msg import String
 
 from cyl_arm_ga.ga import GA
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.problems import RosProblem
+from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.recording import WorkerTap
-from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.run_directory import RunDirectory
+from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
+from cyl_arm_ga.run_start import start_run
+from cyl_arm_ga.run_summary import deployment_warning
 from cyl_arm_ga.strict_json import dumps
-from cyl_arm_ga.twin import Twin
-from cyl_arm_sim.scenarios import get_scenario
-from cyl_arm_smc.laws import ControllerConfig
+from cyl_arm_ga.twin import twin_episode
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import load_preset
 
 
 VERIFY_TOLERANCE = 1e-9
 HEADER_EVERY = 30  # generations, as MATLAB's iterative display
-SETTINGS_OF_THE_RUN = ('scenario', 'model', 'law', 'boundary_layer', 'seed', 'evaluation')
 
 
 class VerificationError(Exception):
@@ -38,23 +43,28 @@ def genes_dict(genes):
     return {name: float(value) for name, value in zip(GENE_NAMES, genes)}
 
 
-def tuned_for_deployment(scenario):
-    """Whether gains tuned in `scenario` met the delay and limits of a real loop (SPEC 4.1)."""
-    return (getattr(scenario, 'actuation_delay', 0) >= 1
-            and all(math.isfinite(v) for v in getattr(scenario, 'actuator_limit', [math.inf])))
+def check_metrics(ros, twin):
+    """The largest relative difference between the metrics of an episode over ROS and on
+    the twin; VerificationError when it exceeds VERIFY_TOLERANCE."""
+    differences = {m: relative_difference(ros.metrics[m], twin.metrics[m]) for m in METRICS}
+    worst = max(differences, key=differences.get)
+    if differences[worst] > VERIFY_TOLERANCE:
+        raise VerificationError(
+            f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
+            f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
+    return differences[worst]
 
 
-def deployment_warning(scenario):
-    """Lines that say where gains tuned without delay and limits may run, and how to tune
-    gains that a real loop can run; empty for a deployment scenario."""
-    if tuned_for_deployment(scenario):
-        return []
-    return [f'Tuned without actuation delay or actuator limits (scenario {scenario.name}): '
-            f'run these gains only in the',
-            f'lockstep loop (ros2 run cyl_arm_sim sim --ros-args -p scenario:={scenario.name} '
-            f'-p mode:=lockstep);',
-            'in a realtime loop they may diverge. Gains for a real loop (SPEC 5.1):',
-            'ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)']
+class PrintLogger:
+    """A logger for a run given none: warnings and errors to stderr, the rest dropped."""
+
+    def info(self, text):
+        pass
+
+    def warning(self, text):
+        print(f'[WARN] {text}', file=sys.stderr)
+
+    error = warning
 
 
 class SilentSink:
@@ -75,51 +85,45 @@ class SilentSink:
 class OptimizationRun:
     objective = 'ise'
 
-    def __init__(self, node, executor, settings, out=print, sink=None):
-        """`node` lends its logger, context and graph to the workers; progress goes to
-        `sink` (the optimizer node's topics, by default nowhere)."""
-        self.node = node
-        self.executor = executor
+    def __init__(self, problem, start, out=print, sink=None, logger=None, pool=None):
+        """A GA run on `problem` (a TwinProblem or RosProblem of start.spec, or any problem
+        of cyl_arm_ga.problems) from `start` (start_run). `pool` (ros_evaluation.WorkerPool,
+        the run owns and closes it) serves the verification and the recording over ROS;
+        progress goes to `sink` (the optimizer node's topics, by default nowhere)."""
+        self.problem = problem
+        self.spec = problem.spec
+        self.scenario = self.spec.scenario
+        self.pool = pool
         self.out = out
         self.sink = sink if sink is not None else SilentSink()
-        self.directory = RunDirectory(settings['output_dir'])
-        resume = settings['resume']
-        self.directory.prepare(resume)
-        if resume:
-            checkpoint = self.directory.read_checkpoint()
-            stored = checkpoint['settings']
-            stored.setdefault('model', '')  # a checkpoint from before the model setting
-            changed = [k for k in SETTINGS_OF_THE_RUN if stored.get(k) != settings.get(k)]
-            if changed:
-                node.get_logger().warning(
-                    f'resume: keeping the run\'s own {", ".join(changed)} from its checkpoint')
-            settings = dict(settings, **{k: stored[k] for k in SETTINGS_OF_THE_RUN})
-            self.ga = GA.from_state_dict(checkpoint['ga'])
-            self.elapsed_before = checkpoint['elapsed_s']
-            self.verified = checkpoint.get('verified', [])
+        self.logger = logger if logger is not None else PrintLogger()
+        self.directory = start.directory
+        self.settings = settings = start.settings
+        if start.checkpoint is not None:
+            self.ga = GA.from_state_dict(start.checkpoint['ga'])
+            self.elapsed_before = start.checkpoint['elapsed_s']
+            self.verified = start.checkpoint.get('verified', [])
         else:
             self.ga = GA(settings['ga'])
             self.elapsed_before = 0.0
             self.verified = []
-        self.settings = settings
-        self.scenario = get_scenario(settings['scenario']).with_model(settings['model'])
-        self.twin = Twin(self.scenario, law=settings['law'],
-                         boundary_layer=settings['boundary_layer'])
-        self.pool = None
         self.bag = None
         self.recorder = None
         self.episodes_recorded = 0
         self.timing = {}
 
+    @classmethod
+    def on_twin(cls, settings, out=print, logger=None):
+        """A run that needs no ROS (evaluation twin, verify and record none), e.g. a study's."""
+        start = start_run(settings, logger or PrintLogger())
+        if start.needs_ros:
+            raise ValueError('a run on the twin alone needs evaluation twin, verify none and '
+                             'record none')
+        return cls(TwinProblem(start.spec), start, out=out, logger=logger)
+
     # -- resources -------------------------------------------------------------------------
     def open(self):
         s = self.settings
-        needs_ros = s['evaluation'] == 'ros' or s['verify'] != 'none' or s['record'] != 'none'
-        if needs_ros:
-            self.pool = WorkerPool(self.node, self.executor, self.scenario,
-                                   s['worker_namespaces'], s['spawn_workers'],
-                                   log_dir=self.directory.path,
-                                   stall_timeout=s['stall_timeout'])
         if s['record'] != 'none':
             self._open_bag()
 
@@ -131,7 +135,7 @@ class OptimizationRun:
             path = self.directory.file(name)
             if not os.path.isfile(os.path.join(path, 'metadata.yaml')):
                 reindex(path)  # a killed run's bag: recover it, then start another
-                self.node.get_logger().info(f'recovered the bag of the interrupted run: {path}')
+                self.logger.info(f'recovered the bag of the interrupted run: {path}')
             n += 1
             name = f'bag_resumed_{n}'
         self.bag = BagWriter(self.directory.file(name), flush_interval=1.0,
@@ -139,9 +143,9 @@ class OptimizationRun:
                                           'cyl_arm.seed': str(self.settings['seed'])})
 
     def _start_recorder(self):
-        self.recorder = WorkerTap(self.node.context, self.bag, list(self.pool.runners),
+        self.recorder = WorkerTap(self.pool.node.context, self.bag, list(self.pool.runners),
                                   parameter_events=True)
-        self.recorder.open(self.executor.spin_once, self.node.get_logger())
+        self.recorder.open(self.pool.executor.spin_once, self.logger)
 
     def close(self):
         """Close the recorder, the workers and the bag, each even if another one fails."""
@@ -153,15 +157,14 @@ class OptimizationRun:
             try:
                 resource.close()
             except OSError as error:  # a full disk: the bag stays as a killed run's would
-                self.node.get_logger().error(
+                self.logger.error(
                     f'could not close the {what} ({error}); a bag left without '
                     f'metadata.yaml is recovered by `resume` (or reindex)')
 
     # -- the run ---------------------------------------------------------------------------
     def config_of(self, genes):
-        return ControllerConfig(genes=tuple(float(v) for v in genes), law=self.settings['law'],
-                                boundary_layer=self.settings['boundary_layer'],
-                                torque_limit=self.scenario.torque_limit)
+        """The ControllerConfig of a gain set in this run (law, φ, torque limit)."""
+        return self.spec.with_genes(genes).controller
 
     def run(self):
         started = time.monotonic()
@@ -201,36 +204,38 @@ class OptimizationRun:
         return self.write_results(wall, final)
 
     def evaluate(self, population):
-        if self.settings['evaluation'] == 'twin':
-            fitness = self.twin.fitness(population)
-            for genes, value in zip(population, fitness):
-                if value >= DIVERGED_FITNESS:
-                    self._log_divergence('on the twin', genes, value)
-            return fitness
-        configs = [self.config_of(x) for x in population]
+        """The fitness of a generation, from the run's problem; one log line per diverged
+        episode, and over ROS with record 'all' each episode marked in the bag."""
+        if not isinstance(self.problem, RosProblem):
+            evaluation = self.problem(population)
+            for genes, episode in zip(population, evaluation.episodes):
+                if episode.diverged:
+                    self._log_divergence('on the twin', genes, episode.fitness)
+            return evaluation.fitness
         record = self.bag is not None and self.settings['record'] == 'all'
 
-        def finished(index, config, episode, namespace):
+        def finished(index, spec, episode, namespace):
             if episode.diverged:
                 self._log_divergence(
                     f'on {namespace} ({episode.reason} at t = {episode.diverged_at:g} s)',
-                    config.genes, episode.fitness)
+                    spec.controller.genes, episode.fitness)
             if record:
-                self._mark_episode(index, config, episode, namespace)
+                self._mark_episode(index, spec, episode, namespace)
 
-        episodes = self.pool.evaluate(configs, publish_diagnostics=record, on_episode=finished,
-                                      on_spin=self.recorder.drain if record else None)
+        evaluation = self.problem(population, publish_diagnostics=record, on_episode=finished,
+                                  on_spin=self.recorder.drain if record else None)
         if record:
             self.recorder.drain_until_quiet()
-        return [episode.fitness for episode in episodes]
+        return list(evaluation.fitness)
 
     def _log_divergence(self, where, genes, fitness):
         """One line per diverged episode: it costs the penalty fitness, the GA goes on."""
         gains = ', '.join(f'{name}={value:.4g}' for name, value in zip(GENE_NAMES, genes))
-        self.node.get_logger().info(f'episode diverged {where}: fitness {fitness:g}, {gains}')
+        self.logger.info(f'episode diverged {where}: fitness {fitness:g}, {gains}')
 
-    def _mark_episode(self, index, config, episode, namespace):
+    def _mark_episode(self, index, spec, episode, namespace):
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
+        config = spec.controller
         self.episodes_recorded += 1
         start_ns = episode.samples[0][0] if episode.samples else time.time_ns()
         marker = String(data=dumps({
@@ -244,11 +249,12 @@ class OptimizationRun:
 
     def verify(self, genes, record):
         """The gains over ROS against the twin: every metric equal to 1e-9 relative."""
-        config = self.config_of(genes)
+        spec = self.spec.with_genes(genes)
+        config = spec.controller
         if record and self.bag is not None and self.recorder is None:
             self._start_recorder()
         recording = record and self.recorder is not None
-        (ros,) = self.pool.evaluate([config], publish_diagnostics=record,
+        (ros,) = self.pool.evaluate([spec], publish_diagnostics=record,
                                     on_episode=self._mark_episode if recording else None,
                                     on_spin=self.recorder.drain if recording else None)
         drain_started = time.monotonic()
@@ -256,7 +262,7 @@ class OptimizationRun:
             self.recorder.drain_until_quiet()
         self.timing['recording_drain_s'] = time.monotonic() - drain_started
         self.timing['recorded'] = recording
-        twin = self.twin.episode(config.genes)
+        twin = twin_episode(spec)
         check = {'gains': genes_dict(config.genes), 'ros_fitness': ros.fitness,
                  'twin_fitness': twin.fitness, 'max_relative_difference': 0.0}
         if (ros.diverged, ros.reason, ros.diverged_at) != (twin.diverged, twin.reason,
@@ -265,17 +271,9 @@ class OptimizationRun:
                 f'over ROS diverged={ros.diverged} ({ros.reason} at {ros.diverged_at}), on '
                 f'the twin diverged={twin.diverged} ({twin.reason} at {twin.diverged_at}) '
                 f'for {check["gains"]}')
-        if not ros.diverged:
-            differences = {m: relative_difference(ros.metrics[m], twin.metrics[m])
-                           for m in METRICS}
-            worst = max(differences, key=differences.get)
-            check['max_relative_difference'] = differences[worst]
-            if differences[worst] > VERIFY_TOLERANCE:
-                raise VerificationError(
-                    f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
-                    f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
+        check['max_relative_difference'] = check_metrics(ros, twin)
         self.verified.append(check)
-        self.node.get_logger().info(
+        self.logger.info(
             f'verified over ROS: fitness {ros.fitness:.10g}, twin {twin.fitness:.10g}, '
             f'largest relative difference {check["max_relative_difference"]:.2g}')
         return {'ros': ros, 'twin': twin, 'check': check}
@@ -302,7 +300,7 @@ class OptimizationRun:
         ga, s = self.ga, self.settings
         best = self.config_of(ga.best_x)
         table2 = load_preset('table2')
-        table2_episode = self.twin.episode(table2.genes)
+        table2_episode = twin_episode(self.spec.with_genes(table2.genes))
         result = {
             'best_fitness': ga.best_f,
             'best_genes': genes_dict(best.genes),
@@ -319,7 +317,7 @@ class OptimizationRun:
             'law': s['law'],
             'boundary_layer': s['boundary_layer'],
             'ga_settings': {k: v for k, v in vars(ga.options).items()},
-            'best_metrics': self.twin.episode(best.genes).metrics,
+            'best_metrics': twin_episode(self.spec.with_genes(best.genes)).metrics,
             'table2': {'genes': genes_dict(table2.genes), 'fitness': table2_episode.fitness,
                        'diverged': table2_episode.diverged},
             'verification': self.verified,
@@ -334,24 +332,3 @@ class OptimizationRun:
                              'ros2 run cyl_arm_smc smc --ros-args --params-file '
                              'best_gains.yaml']))
         return result
-
-
-def timing_lines(result):
-    """Where the run's seconds went and what the verification over ROS found."""
-    timing = result.get('timing') or {}
-    if 'search_s' not in timing:
-        return []
-    parts = [f'search {timing["search_s"]:.1f} s']
-    if timing.get('workers_ready_s', 0.0) >= 0.05:
-        parts.insert(0, f'workers ready {timing["workers_ready_s"]:.1f} s')
-    if 'verification_s' in timing:
-        what = 'verified and recorded episode' if timing.get('recorded') else 'verification'
-        parts.append(f'{what} over ROS {timing["verification_s"]:.1f} s')
-        if timing.get('recorded'):
-            parts[-1] += f' (bag drained {timing["recording_drain_s"]:.2f} s after it)'
-    lines = ['  Time: ' + ', '.join(parts)]
-    for check in result.get('verification', [])[-1:]:
-        lines.append(f'  Verified over ROS (lockstep): fitness {check["ros_fitness"]:.10g}, '
-                     f'twin {check["twin_fitness"]:.10g}, largest relative difference of the '
-                     f'metrics {check["max_relative_difference"]:.2g}')
-    return lines

@@ -28,9 +28,7 @@ from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.optimization import deployment_warning
 from cyl_arm_ga.optimization import OptimizationRun
-from cyl_arm_ga.optimization import timing_lines
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
 from cyl_arm_ga.pareto import DEFAULT_POPULATION
@@ -38,11 +36,15 @@ from cyl_arm_ga.pareto import DEFAULT_SCENARIO
 from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto_run import pareto_summary
 from cyl_arm_ga.pareto_run import ParetoRun
+from cyl_arm_ga.problems import RosProblem
+from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.ros_evaluation import NoWorkers
+from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_ga.run_start import start_run
+from cyl_arm_ga.run_summary import summary
 from cyl_arm_sim.model import MODELS
-from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import GENE_NAMES
 
@@ -282,35 +284,10 @@ def _pareto_settings(s, need):
     return s
 
 
-def summary(result, directory):
-    """What `make run` ends with: the best gains next to the paper's, and where to look."""
-    table2 = result['table2']
-    lines = ['', f'Best gains ({result["scenario"]}, seed {result["seed"]}) next to the '
-             "paper's Table 2:", f'  {"gene":8} {"GA (this run)":>14} {"Table 2":>10}']
-    for name in GENE_NAMES:
-        lines.append(f'  {name:8} {result["best_genes"][name]:14.6g} '
-                     f'{table2["genes"][name]:10.6g}')
-    table2_ise = 'diverged' if table2['diverged'] else f'{table2["fitness"]:.6g}'
-    ratio = ('' if table2['diverged'] else
-             f' ({result["best_fitness"] / table2["fitness"]:.3f} × Table 2)')
-    lines += [f'  ISE in {result["scenario"]}: GA {result["best_fitness"]:.6g}{ratio}, '
-              f'Table 2 {table2_ise}',
-              f'  {result["message"]} {result["generations"]} generations, '
-              f'{result["evaluations"]} evaluations, {result["wall_time_s"]:.1f} s',
-              *timing_lines(result),
-              f'Run directory: {directory}',
-              '  result.json, history.csv, best_gains.yaml, checkpoint.json'
-              + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else '')]
-    lines += [f'  {line}' for line in deployment_warning(get_scenario(result['scenario']))]
-    lines.append(f'  ros2 run cyl_arm_smc smc --ros-args --params-file '
-                 f'{os.path.join(directory, "best_gains.yaml")}')
-    if os.path.isdir(os.path.join(directory, 'bag')):
-        lines.append(f'  ros2 bag info {os.path.join(directory, "bag")}')
-    return '\n'.join(lines)
-
-
 def make_run(node, executor, settings, out):
-    """The run of the objective asked for, or, to resume, of the checkpoint's objective."""
+    """The run of the objective asked for, or, to resume, of the checkpoint's objective;
+    for objective ise the node builds its problem (on the twin or over ROS) and, when the
+    run needs them, its workers."""
     objective = settings['objective']
     if settings['resume']:
         try:
@@ -320,8 +297,28 @@ def make_run(node, executor, settings, out):
             pass   # RunDirectory.prepare says what is wrong with the directory
     if objective == 'pareto':
         settings.setdefault('pareto', ParetoSettings())
-        return ParetoRun(node, executor, settings, out, sink=NodeSink(node))
-    return OptimizationRun(node, executor, settings, out, sink=NodeSink(node))
+
+        def workers(scenario, namespaces, log_dir):
+            return WorkerPool(node, executor, scenario, namespaces, settings['spawn_workers'],
+                              log_dir=log_dir, stall_timeout=settings['stall_timeout'])
+        return ParetoRun(settings, out, sink=NodeSink(node), logger=node.get_logger(),
+                         workers=workers)
+    start = start_run(settings, node.get_logger())
+    s = start.settings
+    pool = None
+    if start.needs_ros:
+        pool = WorkerPool(node, executor, start.scenario, s['worker_namespaces'],
+                          s['spawn_workers'], log_dir=start.directory.path,
+                          stall_timeout=s['stall_timeout'])
+    try:
+        problem = RosProblem(start.spec, pool) if s['evaluation'] == 'ros' else \
+            TwinProblem(start.spec)
+        return OptimizationRun(problem, start, out, sink=NodeSink(node),
+                               logger=node.get_logger(), pool=pool)
+    except BaseException:
+        if pool is not None:
+            pool.close()
+        raise
 
 
 def _stopped(stop, run):
