@@ -17,8 +17,10 @@ run: setup
 lint: setup
 	@$(ROS) ruff check .
 
+# one worker process per core, each test file on one worker (module fixtures start once)
+TEST_WORKERS ?= 2
 test: setup lint
-	@$(ROS) python -m pytest $(PYTEST_ARGS)
+	@$(ROS) python -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 bench: setup
 	@$(ROS) python bench/run.py

@@ -58,6 +58,18 @@ def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (reserved by domain_coordinator)"
 
 
+def pytest_terminal_summary(terminalreporter):
+    """What tests measured (their `record_property('measured', text)`), after the results:
+    the reports carry it from pytest-xdist's workers too."""
+    texts = [value for reports in terminalreporter.stats.values() for report in reports
+             if getattr(report, 'when', None) == 'call'
+             for name, value in report.user_properties if name == 'measured']
+    if texts:
+        terminalreporter.section('measured by the tests')
+        for text in texts:
+            terminalreporter.line(text)
+
+
 def pytest_unconfigure(config):
     """Stop the `ros2` daemons of the session's domains (a command may have spawned one)."""
     ros2 = shutil.which('ros2')

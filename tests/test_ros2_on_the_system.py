@@ -124,7 +124,7 @@ NO_DAEMON_BATCH = 10  # processes at once: the discovery spins overlap, the loop
 
 
 def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
-        live_system, capsys):
+        live_system, record_property):
     report = []
     for command, count, expected in GRAPH_LOOPS:
         outputs = []
@@ -137,8 +137,7 @@ def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
         assert all(set(lines) <= set(expected) for lines in outputs), outputs
         missed = sum(lines != expected for lines in outputs)
         report.append(f'ros2 {" ".join(command)} --no-daemon: {missed} of {count} missed')
-    with capsys.disabled():
-        print('\n' + '\n'.join(report))
+    record_property('measured', '\n'.join(report))  # printed at the end of the session
 
 
 @pytest.fixture

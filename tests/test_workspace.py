@@ -26,12 +26,6 @@ LAYERS = {'cyl_arm_bag': 0, 'cyl_arm_sim': 0, 'cyl_arm_smc': 1, 'cyl_arm_ga': 2}
 # The generic `ros2` command (tools/ros2cli) may use the bag library, nothing else.
 TOOL = 'cyl_arm_ros2'
 TOOL_MAY_IMPORT = {'cyl_arm_bag'}
-# Upward imports known today, each to be moved to tests/ by the owner of the file; the test
-# below fails as soon as one is gone, so that this list only shrinks.
-KNOWN_UPWARD = {
-    # two system tests (ROS episode == twin) in the smc package's node test
-    ('ros2_ws/src/cyl_arm_smc/test/test_smc_node.py', 'cyl_arm_ga'),
-}
 
 
 def imported_top_levels(source):
@@ -180,14 +174,9 @@ def test_every_package_has_a_readme_and_a_line_in_the_readme_layout():
 
 
 def test_no_package_imports_one_above_it_and_ros2_imports_no_application():
-    violations = layer_violations(ROOT) - KNOWN_UPWARD
+    violations = layer_violations(ROOT)  # a test that needs a higher package lives there
     assert not violations, 'imports up the stack: ' + ', '.join(
         f'{path} imports {package}' for path, package in sorted(violations))
-
-
-def test_each_known_upward_import_is_still_there():
-    gone = KNOWN_UPWARD - layer_violations(ROOT)
-    assert not gone, f'fixed, remove from KNOWN_UPWARD: {sorted(gone)}'
 
 
 def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):

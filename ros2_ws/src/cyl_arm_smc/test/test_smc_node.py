@@ -1,9 +1,8 @@
 """The `smc` node with the real `sim` node over real DDS on localhost (SPEC 6, issue 4). No
 mocks: both executables run as `ros2 run` starts them.
 
-Shown: lockstep episodes of the shipped presets (loaded with --params-file) give the twin's
-trajectory and metrics, recorded here and through the optimizer's RosEpisodeRunner; a
-controller started after the sim runs the episode; a parameter set while running takes effect
+Shown: a lockstep episode of a shipped preset (loaded with --params-file) is the core loop's
+(Simulator + law in process) bit for bit; a parameter set while running takes effect
 at the next control step; an atomic gain set is applied whole; refused parameters give the
 reason and keep the gains; the smc/* topics carry the state's stamp and the step's values; a
 reset clears the fuzzy ṡ memory; invalid start arguments exit non-zero with the reason.
@@ -35,14 +34,10 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from cyl_arm_ga.metrics import episode_metrics
-from cyl_arm_ga.ros_episode import RosEpisodeRunner
-from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig
@@ -56,7 +51,6 @@ from cyl_arm_smc.laws import SURFACE
 from cyl_arm_smc.laws import TAU
 from cyl_arm_smc.presets import load_preset
 from cyl_arm_smc.reference import paper_reference
-from cyl_arm_smc.reference import reference_samples
 
 
 # The first start after a build compiles the numba kernels; later starts take a second or two.
@@ -389,10 +383,29 @@ def loop(shared_pair, ros_context, wait_until):
 
 
 # -- episodes equal to the twin's ------------------------------------------------------------
-def test_the_preset_episode_over_ros_is_the_twins(processes, ros_context, wait_until):
+def core_episode(scenario, config):
+    """The states x_0 … x_{K−1} and commands τ_0 … τ_{K−1} of the core loop run here (the
+    Simulator and the law, as Offline steps it): what the two nodes must give bit for bit."""
+    sim = Simulator(SimConfig(plant=scenario.plant_params(), period_ns=scenario.period_ns,
+                              substeps=scenario.substeps, steps=scenario.steps,
+                              initial_state=scenario.initial_state,
+                              disturbances=scenario.disturbance_array()))
+    offline = Offline(config)
+    positions, efforts = [], []
+    for _ in range(scenario.steps):
+        state = JointState(position=sim.x[:3].tolist(), velocity=sim.x[3:].tolist())
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(sim.stamp_ns, 10**9)
+        tau = offline.step(state)[TAU]
+        positions.append(sim.x[:3].copy())
+        efforts.append(tau.copy())
+        sim.step(tau)
+    return np.array(positions), np.array(efforts)
+
+
+def test_the_preset_episode_over_ros_is_the_core_loops(processes, ros_context, wait_until):
     """smc loaded with --params-file conventional_smc.yaml, sim in lockstep (1khz, 0.2 s):
-    the episode is the twin's — trajectory and efforts bit for bit, the metrics of SPEC 3
-    computed from the recorded stream to 1e-9 (SPEC 6.4)."""
+    the episode is the core loop's (Simulator + law in this process) — trajectory and efforts
+    bit for bit (the optimizer's runner and twin: cyl_arm_ga/test/test_ros_episode_runner)."""
     namespace = '/smc_test_twin'
     scenario = short('1khz', 0.2)
     K = scenario.steps
@@ -406,138 +419,19 @@ def test_the_preset_episode_over_ros_is_the_twins(processes, ros_context, wait_u
         assert loop.get(wait_until) == config_values(CONVENTIONAL)  # from the file
         assert loop.reset(wait_until) == 0
         loop.run_to(K, wait_until)  # the sim ends the episode at K; smc answers state K too
-        assert wait_until(lambda: status_of(loop.statuses) == 'done', REPLY_TIMEOUT)
+        assert wait_until(lambda: status_of(loop.statuses) == 'done', REPLY_TIMEOUT), \
+            'the sim did not end the episode'
         states = loop.states
     finally:
         loop.close()
 
     stamps = np.array([stamp_ns(m) for m in states])
     np.testing.assert_array_equal(stamps, np.arange(K + 1) * scenario.period_ns)
-    positions = np.array([m.position for m in states])
-    efforts = np.array([m.effort for m in states[1:]])
-    twin = Twin(scenario, law=CONVENTIONAL.law).episode(CONVENTIONAL.genes)
-    assert not twin.diverged
-    assert_bitwise_equal(positions[:K], twin.traces[:, 4])
-    assert_bitwise_equal(efforts, twin.traces[:, 0])
-    t = stamps[:K] / 1e9
-    metrics = episode_metrics(t, reference_samples(t, paper_reference()) - positions[:K],
-                              efforts, scenario.dt, scenario.duration,
-                              scenario.error_window_start)
-    for name, value in twin.metrics.items():
-        assert metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), name
+    positions, efforts = core_episode(scenario, CONVENTIONAL)
+    assert_bitwise_equal([m.position for m in states[:K]], positions)
+    assert_bitwise_equal([m.effort for m in states[1:]], efforts)
 
 
-def final_state_of(twin_episode, scenario):
-    """x_K: the core Simulator driven by the twin's commands τ_0 … τ_{K−1}."""
-    sim = Simulator(SimConfig(plant=scenario.plant_params(), period_ns=scenario.period_ns,
-                              substeps=scenario.substeps, steps=scenario.steps,
-                              initial_state=scenario.initial_state,
-                              disturbances=scenario.disturbance_array()))
-    for tau in twin_episode.traces[:, 0]:
-        sim.step(tau)
-    return sim
-
-
-def test_the_sim_then_a_late_smc_then_the_ros_episode_runner(
-        processes, ros_context, wait_until):
-    """On a worker of the `paper` scenario (Δ = 1e-4 s), 0.02 s long (K = 200): a controller
-    started after the sim gets its initial state and runs the episode by itself (its last,
-    latched state is the core's); then the optimizer's path (gains set atomically, reset, raw
-    joint_states recorded: RosEpisodeRunner) gives the twin's metrics for conventional_smc
-    and fuzzy_smc."""
-    namespace = '/smc_test_worker'
-    scenario = short('paper', 0.02)
-    sim = processes.start(sim_command(namespace, 'scenario:=paper', 'mode:=lockstep',
-                                      'duration:=0.02'), stdin=subprocess.DEVNULL)
-    node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    statuses, latest = [], []
-    node.create_subscription(DiagnosticStatus, 'sim/status', statuses.append, STATUS_QOS)
-
-    def spin_until(condition, timeout):
-        def spun():
-            executor.spin_once(timeout_sec=0.05)
-            return condition()
-        return wait_until(spun, timeout, interval=0.0)
-    runner = None
-    try:
-        assert spin_until(lambda: status_of(statuses) == 'running', START_TIMEOUT), 'no sim'
-        smc = processes.start(smc_command(namespace, 'conventional_smc', relayed=False),
-                              stdin=subprocess.DEVNULL)
-        assert spin_until(lambda: status_of(statuses) == 'done', START_TIMEOUT), \
-            f'the late controller did not run the episode (sim: {statuses[-1].values})'
-        assert sim.poll() is None and smc.poll() is None
-        # the last state (transient local: a late subscriber gets it) is the core's x_K for
-        # the twin's commands
-        node.create_subscription(JointState, 'joint_states', latest.append, STATE_QOS)
-        K = scenario.steps
-        assert spin_until(lambda: any(stamp_ns(m) == K * scenario.period_ns for m in latest),
-                          REPLY_TIMEOUT), 'no final state'
-        final = [m for m in latest if stamp_ns(m) == K * scenario.period_ns][-1]
-        twin = Twin(scenario).episode(CONVENTIONAL.genes)
-        core = final_state_of(twin, scenario)
-        assert core.stamp_ns == stamp_ns(final)
-        assert_bitwise_equal([*final.position, *final.velocity], core.x)
-        assert_bitwise_equal(final.effort, twin.traces[K - 1, 0])
-
-        runner = RosEpisodeRunner(node, namespace, scenario)
-        assert spin_until(runner.services_ready, START_TIMEOUT)
-        for preset in ('conventional_smc', 'fuzzy_smc'):
-            config = load_preset(preset)
-            episode = runner.run(config, executor)
-            twin = Twin(scenario, law=config.law, phi_s=config.phi_s,
-                        phi_r=config.phi_r).episode(config.genes)
-            assert not episode.diverged and not twin.diverged
-            assert episode.steps == twin.steps == 200
-            for name, value in twin.metrics.items():
-                assert episode.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), \
-                    (preset, name)
-    finally:
-        if runner is not None:
-            runner.close()
-        executor.shutdown()
-        node.destroy_node()
-
-
-def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin_does(
-        processes, ros_context, wait_until):
-    """sim `model:=paper`, smc `nominal.model:=paper` (the printed model on both sides, SPEC
-    1.2), conventional_smc at 1 kHz: the episode ends as diverged, singular_inertia, at the
-    twin's time, its states and efforts up to there the twin's bit for bit."""
-    namespace = '/smc_test_paper_model'
-    scenario = short('1khz', 0.4).with_model('paper')
-    twin = Twin(scenario).episode(CONVENTIONAL.genes)
-    assert twin.diverged and twin.reason == 'singular_inertia' and 0 < twin.steps < 400
-    started = [processes.start(command, stdin=subprocess.DEVNULL) for command in (
-        sim_command(namespace, 'scenario:=1khz', 'mode:=lockstep', 'duration:=0.4',
-                    'autostart:=false', 'model:=paper'),
-        smc_command(namespace, 'conventional_smc', relayed=False) + [
-            '-p', 'nominal.model:=paper'])]
-    node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    runner = RosEpisodeRunner(node, namespace, scenario)
-    try:
-        def spun():
-            assert all(p.poll() is None for p in started), 'the sim or smc exited'
-            executor.spin_once(timeout_sec=0.05)
-            return runner.services_ready()
-        assert wait_until(spun, START_TIMEOUT, interval=0.0), 'no sim/reset or smc parameters'
-        episode = runner.run(CONVENTIONAL, executor)
-    finally:
-        runner.close()
-        executor.shutdown()
-        node.destroy_node()
-    assert episode.diverged and episode.reason == 'singular_inertia'
-    assert episode.diverged_at == twin.diverged_at and episode.steps == twin.steps
-    states = [deserialize_message(raw, JointState) for _, raw in episode.samples]
-    assert len(states) == twin.steps + 1  # the state the failing period started from is last
-    assert_bitwise_equal([m.position for m in states[:-1]], twin.traces[:, 4])
-    assert_bitwise_equal([m.effort for m in states[1:]], twin.traces[:, 0])
-
-
-# -- parameters at runtime (shared pair) ------------------------------------------------------
 def test_a_gain_set_while_running_applies_at_the_next_step(loop, wait_until):
     loop.run_to(10, wait_until)  # command 10 is computed with the preset, and held
     assert loop.get(wait_until)['lambda1'] == 50.0

@@ -1,0 +1,181 @@
+"""The optimizer's RosEpisodeRunner on real `sim` and `smc` processes over DDS on localhost:
+the episodes it records are the twin's (metrics to 1e-9, trajectories bit for bit), with a
+controller started after the sim, and on the printed model up to its singularity (SPEC 1.2,
+6.4). (The nodes' own loop against the core, held step by step, is tested in
+cyl_arm_smc/test/test_smc_node.py.)"""
+
+import dataclasses
+import subprocess
+
+from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from cyl_arm_ga.ros_episode import RosEpisodeRunner
+from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.workers import executable
+from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.scenarios import config_path
+from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_sim.simulator import SimConfig
+from cyl_arm_sim.simulator import Simulator
+from cyl_arm_smc.presets import load_preset
+
+
+START_TIMEOUT = 60.0  # the first start after a build compiles the numba kernels
+REPLY_TIMEOUT = 20.0
+STATE_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CONVENTIONAL = load_preset('conventional_smc')
+
+
+def sim_command(namespace, *parameters):
+    args = [executable('cyl_arm_sim', 'sim'), '--ros-args', '-r', f'__ns:={namespace}']
+    for parameter in parameters:
+        args += ['-p', parameter]
+    return args
+
+
+def smc_command(namespace, preset, *extra):
+    return [executable('cyl_arm_smc', 'smc'), '--ros-args', '-r', f'__ns:={namespace}',
+            '--params-file', config_path(f'{preset}.yaml', package='cyl_arm_smc'), *extra]
+
+
+def stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def short(name, duration):
+    return dataclasses.replace(get_scenario(name), duration=duration)
+
+
+def status_of(statuses):
+    """The `status` value of the last sim/status message ('' before the first)."""
+    values = {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+    return values.get(STATUS_KEY, '')
+
+
+def assert_bitwise_equal(actual, expected):
+    np.testing.assert_array_equal(actual, expected)
+    assert np.array_equal(np.asarray(actual, float).view(np.int64),
+                          np.asarray(expected, float).view(np.int64))
+
+
+def final_state_of(twin_episode, scenario):
+    """x_K: the core Simulator driven by the twin's commands τ_0 … τ_{K−1}."""
+    sim = Simulator(SimConfig(plant=scenario.plant_params(), period_ns=scenario.period_ns,
+                              substeps=scenario.substeps, steps=scenario.steps,
+                              initial_state=scenario.initial_state,
+                              disturbances=scenario.disturbance_array()))
+    for tau in twin_episode.traces[:, 0]:
+        sim.step(tau)
+    return sim
+
+
+def test_the_sim_then_a_late_smc_then_the_ros_episode_runner(
+        processes, ros_context, wait_until):
+    """On a worker of the `paper` scenario (Δ = 1e-4 s), 0.02 s long (K = 200): a controller
+    started after the sim gets its initial state and runs the episode by itself (its last,
+    latched state is the core's); then the optimizer's path (gains set atomically, reset, raw
+    joint_states recorded: RosEpisodeRunner) gives the twin's metrics for conventional_smc
+    and fuzzy_smc."""
+    namespace = '/smc_test_worker'
+    scenario = short('paper', 0.02)
+    sim = processes.start(sim_command(namespace, 'scenario:=paper', 'mode:=lockstep',
+                                      'duration:=0.02'), stdin=subprocess.DEVNULL)
+    node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    statuses, latest = [], []
+    node.create_subscription(DiagnosticStatus, 'sim/status', statuses.append, STATUS_QOS)
+
+    def spin_until(condition, timeout):
+        def spun():
+            executor.spin_once(timeout_sec=0.05)
+            return condition()
+        return wait_until(spun, timeout, interval=0.0)
+    runner = None
+    try:
+        assert spin_until(lambda: status_of(statuses) == 'running', START_TIMEOUT), 'no sim'
+        smc = processes.start(smc_command(namespace, 'conventional_smc'),
+                              stdin=subprocess.DEVNULL)
+        assert spin_until(lambda: status_of(statuses) == 'done', START_TIMEOUT), \
+            f'the late controller did not run the episode (sim: {statuses[-1].values})'
+        assert sim.poll() is None and smc.poll() is None
+        # the last state (transient local: a late subscriber gets it) is the core's x_K for
+        # the twin's commands
+        node.create_subscription(JointState, 'joint_states', latest.append, STATE_QOS)
+        K = scenario.steps
+        assert spin_until(lambda: any(stamp_ns(m) == K * scenario.period_ns for m in latest),
+                          REPLY_TIMEOUT), 'no final state'
+        final = [m for m in latest if stamp_ns(m) == K * scenario.period_ns][-1]
+        twin = Twin(scenario).episode(CONVENTIONAL.genes)
+        core = final_state_of(twin, scenario)
+        assert core.stamp_ns == stamp_ns(final)
+        assert_bitwise_equal([*final.position, *final.velocity], core.x)
+        assert_bitwise_equal(final.effort, twin.traces[K - 1, 0])
+
+        runner = RosEpisodeRunner(node, namespace, scenario)
+        assert spin_until(runner.services_ready, START_TIMEOUT)
+        for preset in ('conventional_smc', 'fuzzy_smc'):
+            config = load_preset(preset)
+            episode = runner.run(config, executor)
+            twin = Twin(scenario, law=config.law, phi_s=config.phi_s,
+                        phi_r=config.phi_r).episode(config.genes)
+            assert not episode.diverged and not twin.diverged
+            assert episode.steps == twin.steps == 200
+            for name, value in twin.metrics.items():
+                assert episode.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), \
+                    (preset, name)
+    finally:
+        if runner is not None:
+            runner.close()
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin_does(
+        processes, ros_context, wait_until):
+    """sim `model:=paper`, smc `nominal.model:=paper` (the printed model on both sides, SPEC
+    1.2), conventional_smc at 1 kHz: the episode ends as diverged, singular_inertia, at the
+    twin's time, its states and efforts up to there the twin's bit for bit."""
+    namespace = '/smc_test_paper_model'
+    scenario = short('1khz', 0.4).with_model('paper')
+    twin = Twin(scenario).episode(CONVENTIONAL.genes)
+    assert twin.diverged and twin.reason == 'singular_inertia' and 0 < twin.steps < 400
+    started = [processes.start(command, stdin=subprocess.DEVNULL) for command in (
+        sim_command(namespace, 'scenario:=1khz', 'mode:=lockstep', 'duration:=0.4',
+                    'autostart:=false', 'model:=paper'),
+        smc_command(namespace, 'conventional_smc', '-p', 'nominal.model:=paper'))]
+    node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    runner = RosEpisodeRunner(node, namespace, scenario)
+    try:
+        def spun():
+            assert all(p.poll() is None for p in started), 'the sim or smc exited'
+            executor.spin_once(timeout_sec=0.05)
+            return runner.services_ready()
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), 'no sim/reset or smc parameters'
+        episode = runner.run(CONVENTIONAL, executor)
+    finally:
+        runner.close()
+        executor.shutdown()
+        node.destroy_node()
+    assert episode.diverged and episode.reason == 'singular_inertia'
+    assert episode.diverged_at == twin.diverged_at and episode.steps == twin.steps
+    states = [deserialize_message(raw, JointState) for _, raw in episode.samples]
+    assert len(states) == twin.steps + 1  # the state the failing period started from is last
+    assert_bitwise_equal([m.position for m in states[:-1]], twin.traces[:, 4])
+    assert_bitwise_equal([m.effort for m in states[1:]], twin.traces[:, 0])
+
+
