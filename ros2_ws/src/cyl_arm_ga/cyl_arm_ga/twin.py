@@ -15,17 +15,16 @@ import numpy as np
 
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.metrics import episode_metrics
-from cyl_arm_sim.actuator import actuate
-from cyl_arm_sim.integrator import advance
+from cyl_arm_sim.actuator import actuated
+from cyl_arm_sim.integrator import advance_state
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.integrator import step_time
 from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import jit
-from cyl_arm_smc.laws import control_step
+from cyl_arm_smc.laws import control_law
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import gain_ratios
-from cyl_arm_smc.laws import N_STATE
 from cyl_arm_smc.laws import tabulate_reference
 from cyl_arm_smc.reference import paper_reference
 
@@ -37,38 +36,42 @@ def _episode(genes, settings, desired, nominal, plant, disturbances, x0, period_
     (delayed, saturated), as SPEC 4.1's metrics use it. `desired` is the reference tabulated
     at the sample times (laws.tabulate_reference). Fills traces (K, 5, 3) if it has rows:
     per step [τ, s, e, q_d, q]."""
-    x = x0.copy()
+    # The state, the controller's memory and the actuator's pending command are tuples, and
+    # control_law / actuated / advance_state are inlined: the loop allocates nothing and
+    # keeps them in registers (the nodes call the same functions through array wrappers).
+    x = (x0[0], x0[1], x0[2], x0[3], x0[4], x0[5])
     ratios = gain_ratios(genes)
-    state = np.zeros(N_STATE)
-    out = np.zeros((5, 3))
-    work = np.zeros((6, 6))
-    pending = np.zeros(3)
-    command = np.zeros(3)
-    applied = np.zeros(3)
-    previous = np.zeros(3)
-    det_sign = inertia_det_sign(x, plant)
+    det_sign = inertia_det_sign(x0, plant)
+    surface = (0.0, 0.0, 0.0)
+    pending = (0.0, 0.0, 0.0)
+    previous = (0.0, 0.0, 0.0)
+    t_previous = 0.0
     dt = period_ns / 1e9
     squared_error = 0.0
     variation = 0.0
     record = traces.shape[0] > 0
     for k in range(steps):
         t = (k * period_ns) / 1e9
-        control_step(t, x, genes, ratios, settings, desired, k, nominal, state, out)
+        command, surface, error, _ = control_law(t, x, genes, ratios, settings, desired, k,
+                                                 nominal, surface, t_previous, k > 0)
+        t_previous = t
+        applied, pending = actuated(command, pending, delay, limit)
         for i in range(3):
-            command[i] = out[0, i]  # copied: a view out[0] costs a reference count a step
-        actuate(command, pending, delay, limit, applied)
-        for i in range(3):
-            squared_error += out[2, i] * out[2, i]
-            if k > 0:
+            squared_error += error[i] * error[i]
+        if k > 0:
+            for i in range(3):
                 variation += abs(applied[i] - previous[i])
-            previous[i] = applied[i]
+        previous = applied
         if record:
-            traces[k, 0] = applied
-            traces[k, 1:4] = out[1:4]
-            traces[k, 4] = x[0:3]
-        status = advance(x, applied, t, dt, substeps, plant, disturbances, work, det_sign)
+            for i in range(3):
+                traces[k, 0, i], traces[k, 1, i], traces[k, 2, i] = applied[i], surface[i], \
+                    error[i]
+                traces[k, 3, i], traces[k, 4, i] = desired[k, i, 0], x[i]
+        status, after = advance_state(x, applied, t, dt, substeps, plant, disturbances,
+                                      det_sign)
         if status != RUNNING:
             return dt * squared_error, variation / (steps * dt), status, k
+        x = after
     return dt * squared_error, variation / (steps * dt), RUNNING, steps
 
 

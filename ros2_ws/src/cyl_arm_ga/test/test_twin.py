@@ -124,7 +124,7 @@ def test_twin_is_the_nodes_loop(twins):
     scenario = twin.scenario
     genes = np.array(CONVENTIONAL)
     x = np.array(scenario.initial_state)
-    state, out, work = new_state(), np.zeros((5, 3)), np.zeros((6, 6))
+    state, out = new_state(), np.zeros((5, 3))
     taus, positions = [], []
     for k in range(scenario.steps):
         t = step_time(k, scenario.period_ns)
@@ -132,7 +132,7 @@ def test_twin_is_the_nodes_loop(twins):
         control(t, x, genes, twin.settings, twin.reference, twin.nominal, state, out)
         taus.append(out[0].copy())
         assert advance(x, out[0], t, scenario.dt, scenario.substeps, twin.plant,
-                       twin.disturbances, work, 1.0) == RUNNING
+                       twin.disturbances, 1.0) == RUNNING
     episode = twin.episode(genes)
     np.testing.assert_array_equal(episode.traces[:, 0], taus)
     np.testing.assert_array_equal(episode.traces[:, 4], positions)
@@ -166,7 +166,7 @@ def _deployed_loop(twin, genes, plant):
     [t_(k+1), t_(k+2)), 0 over [0, Δ), each τ_i clipped to ±limit_i."""
     scenario = twin.scenario
     x = np.array(scenario.initial_state)
-    state, out, work = new_state(), np.zeros((5, 3)), np.zeros((6, 6))
+    state, out = new_state(), np.zeros((5, 3))
     pending = np.zeros(3)
     applied, errors = [], []
     for k in range(scenario.steps):
@@ -178,7 +178,7 @@ def _deployed_loop(twin, genes, plant):
         pending = out[0].copy()
         applied.append(tau)
         assert advance(x, tau, t, scenario.dt, scenario.substeps, plant.as_array(),
-                       twin.disturbances, work, 1.0) == RUNNING
+                       twin.disturbances, 1.0) == RUNNING
     return np.array(applied), np.array(errors)
 
 

@@ -2,8 +2,9 @@
 
 The command τ is held over each control period Δ (zero-order hold); within the period the
 plant is integrated by classical RK4 with `substeps` equal steps h = Δ/substeps, and f_ext is
-evaluated at each RK4 stage time. `advance` works in place on a state x = [q, q̇] (shape (6,))
-and never integrates through a failure: at every RK4 stage M is singular (SPEC 1.2) when its
+evaluated at each RK4 stage time. `advance_state` maps a state tuple x = [q, q̇] (6 floats) to
+the next (the twin's loop inlines it), `advance` does it in place on an array (the sim node);
+neither integrates through a failure: at every RK4 stage M is singular (SPEC 1.2) when its
 reciprocal condition number is below 1e-9, when the solve is not finite, or when det M has
 the other sign than at the episode's start (`det_sign`, from `inertia_det_sign(x0, p)`: a
 computed-torque controller on the same model can make the solve step over the zero unseen);
@@ -83,15 +84,17 @@ def external_force(t, disturbances):
     return f0, f1, f2
 
 
-# Inlined (numba IR) into the RK4 loop: a call per stage passed a dozen array structs and
-# kept the stage state in memory; inlined, `printed` is a constant and the dead branch goes.
+# Inlined (numba IR) into the RK4 loop and into the twin's episode: the state and the RK4
+# slopes are tuples of floats, so they live in registers. (As rows of a scratch array, every
+# store could alias the parameter array, whose entries were then reloaded at every stage.)
 _inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
 
 
 @_inline
-def _derivative(x, tau, t, p, disturbances, k, row, det_sign, printed):
-    """k[row] = [q̇, q̈] at (t, x); False where M is singular, q̈ is not finite, or det M has
-    left the sign `det_sign` of the episode's start. `printed` is a constant (True: `paper`)."""
+def _slope(x, tau, t, p, disturbances, det_sign, printed):
+    """([q̇, q̈], ok) at (t, x) for the state tuple x; ok is False where M is singular, q̈ is
+    not finite, or det M has left the sign `det_sign` of the episode's start. `printed` is a
+    constant (True: `paper`)."""
     # No rows (most scenarios): f_ext = 0 exactly, as external_force would sum it.
     f_ext = (0.0, 0.0, 0.0) if disturbances.shape[0] == 0 else external_force(t, disturbances)
     if printed:
@@ -100,64 +103,76 @@ def _derivative(x, tau, t, p, disturbances, k, row, det_sign, printed):
     else:
         # det M = (I1 + m3·q3²)·(m2 + m3)·m3 > 0 for every valid plant: its sign cannot change.
         a0, a1, a2, _, ok = lagrange_acceleration(x, tau, f_ext, p)
-    k[row, 0], k[row, 1], k[row, 2] = x[3], x[4], x[5]
-    k[row, 3], k[row, 4], k[row, 5] = a0, a1, a2
-    return ok
+    return (x[3], x[4], x[5], a0, a1, a2), ok
 
 
 @_inline
-def _stage(x, k, row, factor, work):
-    for i in range(6):
-        work[4, i] = x[i] + factor * k[row, i]
+def _stage(x, k, factor):
+    return (x[0] + factor * k[0], x[1] + factor * k[1], x[2] + factor * k[2],
+            x[3] + factor * k[3], x[4] + factor * k[4], x[5] + factor * k[5])
 
 
-@jit
-def advance(x, tau, t0, dt, substeps, p, disturbances, work, det_sign):
-    """Integrate x over one control period [t0, t0 + dt] with τ held; returns a status code.
+@_inline
+def _rk4_step(x, k0, k1, k2, k3, h):
+    return (x[0] + h / 6.0 * (k0[0] + 2.0 * k1[0] + 2.0 * k2[0] + k3[0]),
+            x[1] + h / 6.0 * (k0[1] + 2.0 * k1[1] + 2.0 * k2[1] + k3[1]),
+            x[2] + h / 6.0 * (k0[2] + 2.0 * k1[2] + 2.0 * k2[2] + k3[2]),
+            x[3] + h / 6.0 * (k0[3] + 2.0 * k1[3] + 2.0 * k2[3] + k3[3]),
+            x[4] + h / 6.0 * (k0[4] + 2.0 * k1[4] + 2.0 * k2[4] + k3[4]),
+            x[5] + h / 6.0 * (k0[5] + 2.0 * k1[5] + 2.0 * k2[5] + k3[5]))
 
-    `work` (6, 6) is scratch, so that the hot loop allocates nothing: rows 0-3 the RK4
-    slopes, row 4 the stage state, row 5 x at t0 (restored on failure: nothing is integrated
-    through a singular M). `det_sign` is the sign of det M at the episode's start.
-    """
-    # The model is chosen here, once per period, as a compile-time constant (`_derivative` is
+
+@_inline
+def _rk4_period(x, tau, t0, dt, substeps, p, disturbances, det_sign, printed):
+    """advance_state for one model (`printed`: a constant, True for `paper`)."""
+    start = x
+    h = dt / substeps
+    for j in range(substeps):
+        t = t0 + j * h
+        k0, ok0 = _slope(x, tau, t, p, disturbances, det_sign, printed)
+        k1, ok1 = _slope(_stage(x, k0, 0.5 * h), tau, t + 0.5 * h, p, disturbances, det_sign,
+                         printed)
+        k2, ok2 = _slope(_stage(x, k1, 0.5 * h), tau, t + 0.5 * h, p, disturbances, det_sign,
+                         printed)
+        k3, ok3 = _slope(_stage(x, k2, h), tau, t + h, p, disturbances, det_sign, printed)
+        if not (ok0 and ok1 and ok2 and ok3):
+            return SINGULAR_INERTIA, start
+        x = _rk4_step(x, k0, k1, k2, k3, h)
+    return check_bounds(x), x
+
+
+@_inline
+def advance_state(x, tau, t0, dt, substeps, p, disturbances, det_sign):
+    """One control period [t0, t0 + dt] with τ held from the state tuple x (6 floats) and
+    the applied τ tuple (3): returns (status, x afterwards). On SINGULAR_INERTIA that is x
+    itself (nothing is integrated through a singular M); on STATE_BOUND the state reached.
+    `det_sign` is the sign of det M at the episode's start. Inlined into the twin's loop."""
+    # The model is chosen here, once per period, as a compile-time constant (`_slope` is
     # inlined with the value; the RK4 loop is inlined at both calls): a branch on the model
     # in every stage, or a call to a separate RK4 function, made the `lagrange` twin episode
     # up to twice as slow.
     if p[MODEL] == PAPER:
-        return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, True)
-    return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, False)
-
-
-@_inline
-def _rk4_period(x, tau, t0, dt, substeps, p, disturbances, work, det_sign, printed):
-    """The body of advance for one model (`printed`: a constant, True for `paper`)."""
-    stage = work[4]
-    for i in range(6):
-        work[5, i] = x[i]
-    h = dt / substeps
-    for j in range(substeps):
-        t = t0 + j * h
-        ok = _derivative(x, tau, t, p, disturbances, work, 0, det_sign, printed)
-        _stage(x, work, 0, 0.5 * h, work)
-        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 1, det_sign,
-                          printed)
-        _stage(x, work, 1, 0.5 * h, work)
-        ok &= _derivative(stage, tau, t + 0.5 * h, p, disturbances, work, 2, det_sign,
-                          printed)
-        _stage(x, work, 2, h, work)
-        ok &= _derivative(stage, tau, t + h, p, disturbances, work, 3, det_sign,
-                          printed)
-        if not ok:
-            for i in range(6):
-                x[i] = work[5, i]
-            return SINGULAR_INERTIA
-        for i in range(6):
-            x[i] += h / 6.0 * (work[0, i] + 2.0 * work[1, i] + 2.0 * work[2, i] + work[3, i])
-    return check_bounds(x)
+        return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, det_sign, True)
+    return _rk4_period(x, tau, t0, dt, substeps, p, disturbances, det_sign, False)
 
 
 @jit
+def advance(x, tau, t0, dt, substeps, p, disturbances, det_sign):
+    """advance_state on arrays, in place: x (6,) = [q, q̇] is integrated over one control
+    period with tau (3,) held; returns the status code. On SINGULAR_INERTIA x is left at t0.
+    """
+    status, after = advance_state((x[0], x[1], x[2], x[3], x[4], x[5]),
+                                  (tau[0], tau[1], tau[2]), t0, dt, substeps, p, disturbances,
+                                  det_sign)
+    if status != SINGULAR_INERTIA:
+        for i in range(6):
+            x[i] = after[i]
+    return status
+
+
+@_inline
 def check_bounds(x):
+    """STATE_BOUND when a position or velocity of x is beyond its bound (SPEC 1.3)."""
     for i in range(3):
         if not (abs(x[i]) < POSITION_BOUND and abs(x[i + 3]) < VELOCITY_BOUND):
             return STATE_BOUND  # also catches NaN: comparisons with NaN are False

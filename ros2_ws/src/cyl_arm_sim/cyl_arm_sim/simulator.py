@@ -67,7 +67,6 @@ class Simulator:
         self.config = config
         self._p = config.plant.as_array()
         self._limit = np.array(config.actuator_limit)
-        self._work = np.zeros((6, 6))
         self.episode = 0
         self.reset()
 
@@ -110,7 +109,7 @@ class Simulator:
         pending = self._pending.copy()  # kept if the period fails
         actuate(command, pending, self.config.actuation_delay, self._limit, tau)
         code = advance(self.x, tau, self.t, self.config.dt, self.config.substeps, self._p,
-                       self.config.disturbances, self._work, self._det_sign)
+                       self.config.disturbances, self._det_sign)
         if code != RUNNING:
             self.status, self.reason = DIVERGED, STATUS_REASONS[code]
             return self.status

@@ -53,10 +53,9 @@ def rk4_reference(x, tau, t0, dt, substeps, p, rows):
 def run(x, tau, dt, periods, substeps, p, rows=NO_DISTURBANCE, t0=0.0):
     """`periods` control periods from t0, asserting nothing diverges; returns the states."""
     x = np.array(x, dtype=float)
-    work = np.zeros((6, 6))
     states = [x.copy()]
     for k in range(periods):
-        assert advance(x, tau, t0 + k * dt, dt, substeps, p, rows, work, 1.0) == RUNNING
+        assert advance(x, tau, t0 + k * dt, dt, substeps, p, rows, 1.0) == RUNNING
         states.append(x.copy())
     return np.array(states)
 
@@ -70,10 +69,9 @@ def test_advance_is_rk4_with_held_command_and_stage_time_forces(substeps):
     tau = np.array([3.0, 400.0, -10.0])
     dt = 1e-3
     x = X0.copy()
-    work = np.zeros((6, 6))
     for k in range(8, 16):  # periods that contain the pulse's edges and the step's onset
         expected = rk4_reference(x, tau, k * dt, dt, substeps, p, rows)
-        assert advance(x, tau, k * dt, dt, substeps, p, rows, work, 1.0) == RUNNING
+        assert advance(x, tau, k * dt, dt, substeps, p, rows, 1.0) == RUNNING
         np.testing.assert_allclose(x, expected, rtol=1e-13, atol=1e-15)
 
 
@@ -124,7 +122,7 @@ def test_rk4_convergence_order_is_four():
 
     def solve(substeps):
         x = X0.copy()
-        assert advance(x, tau, 0.0, 1.0, substeps, p, rows, np.zeros((6, 6)), 1.0) == RUNNING
+        assert advance(x, tau, 0.0, 1.0, substeps, p, rows, 1.0) == RUNNING
         return x
 
     reference = solve(4096)
@@ -272,7 +270,7 @@ def test_check_bounds(x, status):
 def test_runaway_velocity_ends_as_state_bound():
     x = np.array([0.01, 0.01, 0.01, 0.0, 0.0, 0.0])
     status = advance(x, np.array([0.0, 0.0, 1e9]), 0.0, 1e-3, 4, PAPER, NO_DISTURBANCE,
-                     np.zeros((6, 6)), 1.0)
+                     1.0)
     assert STATUS_REASONS[status] == 'state_bound'
     assert np.all(np.isfinite(x)) and abs(x[5]) >= VELOCITY_BOUND  # x is where it got to
 
@@ -280,11 +278,11 @@ def test_runaway_velocity_ends_as_state_bound():
 def test_runaway_position_ends_as_state_bound():
     x = np.array([0.0, 0.0, 99.95, 0.0, 0.0, 100.0])
     tau = G(x[:3], PAPER)
-    status = advance(x, tau, 0.0, 1e-3, 1, PAPER, NO_DISTURBANCE, np.zeros((6, 6)), 1.0)
+    status = advance(x, tau, 0.0, 1e-3, 1, PAPER, NO_DISTURBANCE, 1.0)
     assert status == STATE_BOUND and x[2] >= POSITION_BOUND
     inside = np.array([0.0, 0.0, 99.85, 0.0, 0.0, 100.0])
     assert advance(inside, tau, 0.0, 1e-3, 1, PAPER, NO_DISTURBANCE,
-                   np.zeros((6, 6)), 1.0) == RUNNING
+                   1.0) == RUNNING
 
 
 # rcond(M) = m3 / (I1 + m3·q3²) crosses 1e-9 at |q3| = 10 m for this valid parameter set.
@@ -296,25 +294,23 @@ def test_singular_inertia_inside_a_period_leaves_x_at_the_period_start():
     near-singular. Nothing of the period is kept."""
     x = np.array([0.2, 0.3, 9.0, 0.0, 0.0, 1500.0])
     before = x.copy()
-    work = np.full((6, 6), 123.0)
-    status = advance(x, np.zeros(3), 0.0, 1e-3, 4, SINGULAR_BEYOND_10M, NO_DISTURBANCE, work, 1.0)
+    status = advance(x, np.zeros(3), 0.0, 1e-3, 4, SINGULAR_BEYOND_10M, NO_DISTURBANCE, 1.0)
     assert STATUS_REASONS[status] == 'singular_inertia'
     np.testing.assert_array_equal(x, before)
     # The same period at a third of the speed stays below 10 m and runs.
     slow = np.array([0.2, 0.3, 9.0, 0.0, 0.0, 500.0])
     assert advance(slow, np.zeros(3), 0.0, 1e-3, 4, SINGULAR_BEYOND_10M, NO_DISTURBANCE,
-                   work, 1.0) == RUNNING
+                   1.0) == RUNNING
     assert slow[2] == pytest.approx(9.5)
 
 
 def test_episode_stops_at_the_period_that_meets_the_singularity():
     x = np.array([0.0, 0.0, 9.0, 0.0, 0.0, 700.0])
-    work = np.zeros((6, 6))
     history = []
     for k in range(5):
         history.append(x.copy())
         status = advance(x, np.zeros(3), k * 1e-3, 1e-3, 1, SINGULAR_BEYOND_10M,
-                         NO_DISTURBANCE, work, 1.0)
+                         NO_DISTURBANCE, 1.0)
         if status != RUNNING:
             break
     assert status == SINGULAR_INERTIA and k == 1  # 9.0 → 9.7 runs, 9.7 → 10.4 does not
@@ -325,7 +321,7 @@ def test_episode_stops_at_the_period_that_meets_the_singularity():
 def test_non_finite_command_is_refused_without_moving_the_state(bad):
     x = X0.copy()
     status = advance(x, np.array([0.0, bad, 0.0]), 0.0, 1e-3, 4, PAPER, NO_DISTURBANCE,
-                     np.zeros((6, 6)), 1.0)
+                     1.0)
     assert status == SINGULAR_INERTIA  # SPEC 1.2: a non-finite solve ends the episode
     np.testing.assert_array_equal(x, X0)
 

@@ -137,11 +137,10 @@ def trajectory(p, seed, steps=200, dt=2e-3):
     """States along a trajectory of the plant driven by random held torques (RK4)."""
     rng = np.random.default_rng(seed)
     x = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-2.0, 2.0, 3)])
-    work = np.zeros((6, 6))
     states = []
     for k in range(steps):
         tau = rng.uniform(-50.0, 50.0, 3) + G(x[:3], p)
-        assert advance(x, tau, k * dt, dt, 2, p, NO_DISTURBANCE, work, 1.0) == RUNNING
+        assert advance(x, tau, k * dt, dt, 2, p, NO_DISTURBANCE, 1.0) == RUNNING
         states.append(x.copy())
     return np.array(states)
 

@@ -177,7 +177,7 @@ def test_guard_fires_on_a_reciprocal_condition_number_below_1e_9():
     *_, ok = acceleration(x, G(x[:3], P), ZERO, P)
     assert not ok
     before = x.copy()
-    assert advance(x, G(x[:3], P), 0.0, 1e-3, 1, P, NO_DISTURBANCE, np.zeros((6, 6)),
+    assert advance(x, G(x[:3], P), 0.0, 1e-3, 1, P, NO_DISTURBANCE,
                    sign) == SINGULAR_INERTIA
     np.testing.assert_array_equal(x, before)
 
@@ -189,7 +189,7 @@ def test_guard_fires_on_a_non_finite_solve_of_a_well_conditioned_m():
     qdd, rcond = solve3(M(x[:3], P), tau)
     assert rcond > 1e-2 and not np.all(np.isfinite(qdd))
     before = x.copy()
-    assert advance(x, tau, 0.0, 1e-3, 1, P, NO_DISTURBANCE, np.zeros((6, 6)),
+    assert advance(x, tau, 0.0, 1e-3, 1, P, NO_DISTURBANCE,
                    inertia_det_sign(x, P)) == SINGULAR_INERTIA
     np.testing.assert_array_equal(x, before)
 
@@ -219,13 +219,13 @@ def test_guard_fires_on_a_sign_change_between_two_stages_that_every_solve_passes
     assert all(solve3(M(s[:3], P), np.ones(3))[1] >= RCOND_SINGULAR for s, _, _ in stages)
     assert stages[0][2] > 0.0 and stages[-1][2] < 0.0
     before = x.copy()
-    assert advance(x, tau, 0.0, h, 1, P, NO_DISTURBANCE, np.zeros((6, 6)),
+    assert advance(x, tau, 0.0, h, 1, P, NO_DISTURBANCE,
                    1.0) == SINGULAR_INERTIA
     np.testing.assert_array_equal(x, before)
     # The same step short of the zero runs.
     short = np.array([root - 2e-3, 0.0, root - 2e-3, 1.0, 0.0, 1.0])
     assert advance(short, np.array(rigid_body_torque(short, ZERO, P)), 0.0, h, 1, P,
-                   NO_DISTURBANCE, np.zeros((6, 6)), 1.0) == RUNNING
+                   NO_DISTURBANCE, 1.0) == RUNNING
 
 
 def test_an_episode_ends_at_the_singularity_and_nothing_is_integrated_through_it():

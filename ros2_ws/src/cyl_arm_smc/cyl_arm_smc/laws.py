@@ -179,29 +179,56 @@ def tabulate_reference(reference, period_ns, steps):
     return table
 
 
-@numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+_inline = numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')
+
+
+@_inline
+def _joint_control(i, has_prev, dt, x, genes, ratios, settings, desired, k, s_previous):
+    """(s, e, v) of joint i (see the module docstring); ṡ only for the fuzzy law, the one
+    that reads it."""
+    a, b = genes[2 * i], genes[2 * i + 1]
+    e = desired[k, i, 0] - x[i]
+    e_dot = desired[k, i, 1] - x[3 + i]
+    s = a * e + b * e_dot
+    s_dot = (s - s_previous) / dt if has_prev and int(settings[0]) == 1 else 0.0
+    v = desired[k, i, 2] + ratios[i] * e_dot + ratios[3 + i] * switching_term(s, s_dot, settings)
+    return s, e, v
+
+
+@_inline
+def control_law(t, x, genes, ratios, settings, desired, k, nominal, s_previous, t_previous,
+                has_memory):
+    """The control step on tuples, the arithmetic the node and the twin share: returns
+    (τ, s, e, v), each a 3-tuple, for the state x (6 floats) at t, the reference desired[k]
+    (3, 3) = per joint (q_d, q̇_d, q̈_d) of a table (`tabulate_reference`) and the gains'
+    ratios from `gain_ratios`. s_previous (3-tuple) and t_previous are the previous step's,
+    has_memory says there was one. Inlined into the twin's loop, where it stays in registers."""
+    has_prev = has_memory and t > t_previous
+    dt = t - t_previous
+    s0, e0, v0 = _joint_control(0, has_prev, dt, x, genes, ratios, settings, desired, k,
+                                s_previous[0])
+    s1, e1, v1 = _joint_control(1, has_prev, dt, x, genes, ratios, settings, desired, k,
+                                s_previous[1])
+    s2, e2, v2 = _joint_control(2, has_prev, dt, x, genes, ratios, settings, desired, k,
+                                s_previous[2])
+    tau0, tau1, tau2 = rigid_body_torque_of(x, v0, v1, v2, nominal)
+    tau = (min(settings[4], max(-settings[4], tau0)), min(settings[5], max(-settings[5], tau1)),
+           min(settings[6], max(-settings[6], tau2)))
+    return tau, (s0, s1, s2), (e0, e1, e2), (v0, v1, v2)
+
+
+@_inline
 def control_step(t, x, genes, ratios, settings, desired, k, nominal, state, out):
-    """`control` with the reference at t given as desired[k] (3, 3) = per joint (q_d, q̇_d,
-    q̈_d) of a table (`tabulate_reference`) and the gains' ratios from `gain_ratios`: the
-    arithmetic the node and the twin share. No array view is made: in the twin's loop each
-    one cost a reference-count update per step."""
-    has_prev = state[4] > 0.0 and t > state[3]
-    dt = t - state[3]
+    """`control_law` on arrays: fills out (5, 3) = [τ, s, e, q_d, v] and updates `state`
+    [s1, s2, s3, t_prev, has_prev]."""
+    tau, s, e, v = control_law(t, x, genes, ratios, settings, desired, k, nominal,
+                               (state[0], state[1], state[2]), state[3], state[4] > 0.0)
     for i in range(3):
-        a, b = genes[2 * i], genes[2 * i + 1]
-        e = desired[k, i, 0] - x[i]
-        e_dot = desired[k, i, 1] - x[3 + i]
-        s = a * e + b * e_dot
-        s_dot = (s - state[i]) / dt if has_prev else 0.0
-        out[4, i] = (desired[k, i, 2] + ratios[i] * e_dot
-                     + ratios[3 + i] * switching_term(s, s_dot, settings))
-        out[1, i] = s
-        out[2, i] = e
+        out[0, i] = tau[i]
+        out[1, i] = s[i]
+        out[2, i] = e[i]
         out[3, i] = desired[k, i, 0]
-        state[i] = s
-    tau0, tau1, tau2 = rigid_body_torque_of(x, out[4, 0], out[4, 1], out[4, 2], nominal)
-    out[0, 0] = min(settings[4], max(-settings[4], tau0))
-    out[0, 1] = min(settings[5], max(-settings[5], tau1))
-    out[0, 2] = min(settings[6], max(-settings[6], tau2))
+        out[4, i] = v[i]
+        state[i] = s[i]
     state[3] = t
     state[4] = 1.0

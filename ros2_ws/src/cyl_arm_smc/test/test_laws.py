@@ -59,13 +59,13 @@ def closed_loop(config, period_ns, steps, substeps=1):
     dt = period_ns / 1e9
     genes, settings = config.gene_array(), config.settings_array()
     x = np.array(INITIAL_STATE)
-    state, out, work = new_state(), np.zeros((5, 3)), np.zeros((6, 6))
+    state, out = new_state(), np.zeros((5, 3))
     t = np.array([step_time(k, period_ns) for k in range(steps)])
     record = np.zeros((steps, 5, 3))
     for k in range(steps):
         control(t[k], x, genes, settings, REFERENCE, NOMINAL, state, out)
         record[k] = out
-        assert advance(x, out[0], t[k], dt, substeps, NOMINAL, NO_DISTURBANCE, work,
+        assert advance(x, out[0], t[k], dt, substeps, NOMINAL, NO_DISTURBANCE,
                        1.0) == RUNNING
     return t, record
 
