@@ -13,6 +13,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 
 import numba
 import numpy as np
@@ -140,30 +141,35 @@ def throughput(c_loop, repeats, sizes=POPULATION_SIZES, threads=(1, 2), c_episod
         seconds = sum(stats.timed(call)[0] for call in c_calls)
         return len(c_calls) / seconds
 
-    rows = []
-    rates = {}
     available = numba.config.NUMBA_NUM_THREADS
-    for n_threads in threads:
-        if n_threads > available:
-            continue
-        numba.set_num_threads(n_threads)
-        twin.fitness(population[:2])  # wake the thread pool
-        for n in sizes:
-            values, baseline = [], []
-            for _ in range(repeats):
-                baseline.append(c_rate())
+    threads = [n for n in threads if n <= available]
+    values, baseline, cores = {}, {}, {}
+    for n in sizes:
+        for r in range(repeats):
+            # The thread counts alternate within each repeat (1, 2 then 2, 1): the speed-up
+            # pairs two runs made a moment apart, under the same load.
+            for n_threads in (threads if r % 2 == 0 else threads[::-1]):
+                numba.set_num_threads(n_threads)
+                twin.fitness(population[:2])  # wake the thread pool
+                baseline.setdefault((n_threads, n), []).append(c_rate())
+                cpu_before = time.process_time()
                 seconds, _ = stats.timed(twin.fitness, population[:n])
-                values.append(n / seconds)
-            rates[n_threads, n] = values
+                # CPU seconds of the process per wall second: how many cores the threads
+                # got (on a shared machine 2 threads cannot give 2x on 1.3 free cores).
+                cores.setdefault((n_threads, n), []).append(
+                    (time.process_time() - cpu_before) / seconds)
+                values.setdefault((n_threads, n), []).append(n / seconds)
+    numba.set_num_threads(available)
+    rows = []
+    for n_threads in threads:
+        for n in sizes:
+            key = (n_threads, n)
             rows.append(stats.figure(
                 f'twin throughput, paper, population {n}, {n_threads} thread(s)',
-                'episodes/s', values, 'C scalar loop, 1 core', baseline, better='higher',
-                population=n, numba_threads=n_threads))
-    numba.set_num_threads(available)
-    for n in sizes:
-        if (1, n) in rates and (2, n) in rates:
-            speedup = [b / a for a, b in zip(rates[1, n], rates[2, n])]
-            for row in rows:
-                if row['population'] == n and row['numba_threads'] == 2:
-                    row['speedup_2_over_1_thread'] = stats.summary(speedup)
+                'episodes/s', values[key], 'C scalar loop, 1 core', baseline[key],
+                better='higher', population=n, numba_threads=n_threads,
+                cores_used=stats.summary(cores[key])))
+            if n_threads == 2 and (1, n) in values:
+                rows[-1]['speedup_2_over_1_thread'] = stats.summary(
+                    [b / a for a, b in zip(values[1, n], values[key])])
     return rows
