@@ -2,10 +2,10 @@
  *
  * The same arithmetic as the numba kernels, in the same operation order, so that it gives the
  * same ISE (bench/run.py checks it to 1e-12 relative):
- *   control      cyl_arm_smc.laws.control_step with the `smc` sign law, computed torque on
+ *   control      cyl_arm_smc.laws.control_law with the `smc` sign law, computed torque on
  *                the nominal `lagrange` model (cyl_arm_sim.model.rigid_body_torque), the
  *                reference tabulated at the sample times (laws.tabulate_reference)
- *   advance      cyl_arm_sim.integrator.advance: RK4, zero-order hold over the control period,
+ *   advance      cyl_arm_sim.integrator.advance_state: RK4, zero-order hold over the period,
  *                `substeps` steps, f_ext at every stage time (no rows: the scenarios measured)
  *   acceleration cyl_arm_sim.model.lagrange_acceleration: q̈ = M⁻¹(τ − f_ext − C q̇ − F − G)
  *                of SPEC 1.1

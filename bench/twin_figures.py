@@ -113,7 +113,7 @@ def episode_cost(c_loop, scenario_name, repeats):
     return stats.figure(
         f'twin episode, {scenario_name} ({steps} steps)', 'ms/episode',
         [t * 1e3 for t in twin_times], 'C scalar loop (gcc -O3)', [t * 1e3 for t in c_times],
-        target=2.0, gains='table2' if genes.tolist() == list(TABLE2) else 'conventional_smc',
+        target=1.5, gains='table2' if genes.tolist() == list(TABLE2) else 'conventional_smc',
         ise_check=check, ns_per_step_twin=stats.summary([t / steps * 1e9 for t in twin_times]),
         ns_per_step_c=stats.summary([t / steps * 1e9 for t in c_times]), numba_threads=1)
 

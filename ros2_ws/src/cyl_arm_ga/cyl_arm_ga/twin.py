@@ -11,6 +11,7 @@ episode; they are spread over the cores with numba's prange.
 from dataclasses import dataclass
 
 import numba
+from numba.np.unsafe.ndarray import to_fixed_tuple
 import numpy as np
 
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
@@ -22,9 +23,12 @@ from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.integrator import step_time
 from cyl_arm_sim.model import inertia_det_sign
 from cyl_arm_sim.model import jit
+from cyl_arm_sim.model import N_PARAMS
 from cyl_arm_smc.laws import control_law
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import gain_ratios
+from cyl_arm_smc.laws import N_GENES
+from cyl_arm_smc.laws import N_SETTINGS
 from cyl_arm_smc.laws import tabulate_reference
 from cyl_arm_smc.reference import paper_reference
 
@@ -39,9 +43,16 @@ def _episode(genes, settings, desired, nominal, plant, disturbances, x0, period_
     # The state, the controller's memory and the actuator's pending command are tuples, and
     # control_law / actuated / advance_state are inlined: the loop allocates nothing and
     # keeps them in registers (the nodes call the same functions through array wrappers).
+    # The gains and parameters too: a store into `traces` could alias their arrays, which
+    # would then be loaded again after it, at every stage of every step.
     x = (x0[0], x0[1], x0[2], x0[3], x0[4], x0[5])
-    ratios = gain_ratios(genes)
     det_sign = inertia_det_sign(x0, plant)
+    ratios = to_fixed_tuple(gain_ratios(genes), 6)
+    genes = to_fixed_tuple(genes, N_GENES)
+    settings = to_fixed_tuple(settings, N_SETTINGS)
+    nominal = to_fixed_tuple(nominal, N_PARAMS)
+    plant = to_fixed_tuple(plant, N_PARAMS)
+    limit = to_fixed_tuple(limit, 3)
     surface = (0.0, 0.0, 0.0)
     pending = (0.0, 0.0, 0.0)
     previous = (0.0, 0.0, 0.0)

@@ -32,6 +32,7 @@ from cyl_arm_smc.reference import joint_reference
 LAWS = {'smc': 0, 'fuzzy_smc': 1}
 GENE_NAMES = ('c1', 'c2', 'c3', 'c4', 'c5', 'c6', 'lambda1', 'lambda2', 'lambda3')
 N_GENES = 9
+N_SETTINGS = 7  # entries of a settings row (module docstring)
 # Controller state between steps: [s1, s2, s3, t_prev, has_prev].
 N_STATE = 5
 # Rows of a control step's output.
