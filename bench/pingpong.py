@@ -5,12 +5,15 @@ Two processes, each one default rclpy node spun by an executor:
     python bench/pingpong.py pong --executor single            # answers every ping
     python bench/pingpong.py ping --executor single --count 2000 --repeats 5
 
-`ping` publishes a std_msgs/Float64MultiArray on `bench/ping`, `pong` republishes each one on
-`bench/pong` (relative names: `--namespace` keeps concurrent pairs apart), and `ping` sends
-the next one from its pong callback: one round trip per exchange, the same shape as one
-lockstep control step (sim state out, command back). Reliable QoS, depth 10, as the nodes'
-command topic. `ping` prints one JSON line: the round-trip time
-in microseconds of each repeat (`count` exchanges after `warmup` untimed ones).
+`ping` publishes on `bench/ping`, `pong` answers each one on `bench/pong` (relative names:
+`--namespace` keeps concurrent pairs apart), and `ping` sends the next one from its pong
+callback: one round trip per exchange, the same shape as one lockstep control step. The
+messages are those of the step (`--messages lockstep`, the default): a sensor_msgs/JointState
+with the three joint names and three positions, velocities and efforts out, a
+std_msgs/Float64MultiArray of three values back; `--messages float64` sends a
+Float64MultiArray both ways. Reliable QoS, depth 10, volatile, default nodes: the plainest
+form, none of the nodes' own QoS choices. `ping` prints one JSON line: the round-trip time in
+microseconds of each repeat (`count` exchanges after `warmup` untimed ones).
 """
 
 import argparse
@@ -24,10 +27,19 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.task import Future
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+PING_TYPES = {'lockstep': JointState, 'float64': Float64MultiArray}
+
+
+def ping_message(messages):
+    if messages == 'lockstep':
+        return JointState(name=['theta1', 'q2', 'q3'], position=[0.0] * 3, velocity=[0.0] * 3,
+                          effort=[0.0] * 3)
+    return Float64MultiArray(data=[0.0] * 3)
 
 
 def make_executor(name, context):
@@ -38,22 +50,23 @@ def make_executor(name, context):
 
 
 class Pong:
-    def __init__(self, node):
+    def __init__(self, node, messages):
         self.publisher = node.create_publisher(Float64MultiArray, 'bench/pong', QOS)
         self.subscription = node.create_subscription(
-            Float64MultiArray, 'bench/ping', self.ping_callback, QOS)
+            PING_TYPES[messages], 'bench/ping', self.ping_callback, QOS)
+        self.answer = Float64MultiArray(data=[0.0] * 3)
 
     def ping_callback(self, msg):
-        self.publisher.publish(msg)
+        self.publisher.publish(self.answer)
 
 
 class Ping:
-    def __init__(self, node, values):
+    def __init__(self, node, messages):
         self.node = node
-        self.publisher = node.create_publisher(Float64MultiArray, 'bench/ping', QOS)
+        self.publisher = node.create_publisher(PING_TYPES[messages], 'bench/ping', QOS)
         self.subscription = node.create_subscription(
             Float64MultiArray, 'bench/pong', self.pong_callback, QOS)
-        self.message = Float64MultiArray(data=[0.0] * values)
+        self.message = ping_message(messages)
         self.left = 0
         self.done = None
 
@@ -88,7 +101,8 @@ def main(argv=None):
     parser.add_argument('--warmup', type=int, default=200)
     parser.add_argument('--repeats', type=int, default=5,
                         help='rounds to time; 0: one round per line read on stdin')
-    parser.add_argument('--values', type=int, default=3, help='doubles per message')
+    parser.add_argument('--messages', choices=tuple(PING_TYPES), default='lockstep',
+                        help='lockstep: JointState out, Float64MultiArray back (the step)')
     parser.add_argument('--namespace', default='/', help='of the node and its topics')
     parser.add_argument('--match-timeout', type=float, default=30.0)
     args = parser.parse_args(argv)
@@ -96,7 +110,7 @@ def main(argv=None):
     rclpy.init()
     node = rclpy.create_node(f'bench_{args.role}', namespace=args.namespace)
     # Every entity exists before the node is added (the EventsExecutor only sees those).
-    role = Pong(node) if args.role == 'pong' else Ping(node, args.values)
+    role = Pong(node, args.messages) if args.role == 'pong' else Ping(node, args.messages)
     executor = make_executor(args.executor, node.context)
     executor.add_node(node)
     try:

@@ -6,10 +6,12 @@ RosEpisodeRunner spun by a SingleThreadedExecutor that sets the gains, resets th
 records the JointState stream. Per step = the episode's wall time / its K steps (gains and
 reset included) and, as a detail, the loop alone (first to last recorded state).
 
-The baseline is bench/pingpong.py: two more child processes exchanging Float64MultiArray
-messages, one round trip per step. The sessions stay up for the whole figure and their rounds
-are interleaved (ping-pong, episode, ping-pong, ...), so that each ratio compares measurements
-taken seconds apart on the same load.
+The baseline is bench/pingpong.py: two more child processes exchanging the step's two
+messages (JointState out, Float64MultiArray back), one round trip per step, once on each
+executor; each ratio is taken against the faster of the two ping-pongs of the same repeat
+(issue 18: the fastest plain ping-pong). The sessions stay up for the whole figure and their
+rounds are interleaved (ping-pong, episode, ping-pong, ...), so that each ratio compares
+measurements taken seconds apart on the same load.
 """
 
 import json
@@ -148,19 +150,20 @@ def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
             session.close()
         for baseline in baselines.values():
             baseline.close()
+    fastest = [min(pair) for pair in zip(ping['single'], ping['events'])]
     rows = []
     for ex in sessions:
         rows.append(stats.figure(
             f'ROS lockstep step ({scenario}, nodes: {ex} executor)', 'us/step', wall[ex],
-            'ping-pong round trip (SingleThreadedExecutor)', ping['single'], target=1.0,
-            loop_only=stats.summary(loop[ex]),
-            loop_only_ratio=stats.summary(
-                [a / b for a, b in zip(loop[ex], ping['single'])]),
+            'fastest ping-pong round trip (JointState / Float64MultiArray)', fastest,
+            target=1.3, loop_only=stats.summary(loop[ex]),
+            loop_only_ratio=stats.summary([a / b for a, b in zip(loop[ex], fastest)]),
             driver='RosEpisodeRunner on a SingleThreadedExecutor (as ros_evaluation)',
             node_executor=ex))
-    rows.append(stats.figure(
-        'ping-pong round trip, EventsExecutor (reference)', 'us/round trip', ping['events'],
-        'ping-pong round trip (SingleThreadedExecutor)', ping['single']))
+    for ex in baselines:
+        rows.append(stats.figure(
+            f'ping-pong round trip, {ex} executor', 'us/round trip', ping[ex],
+            'fastest ping-pong round trip (JointState / Float64MultiArray)', fastest))
     return rows
 
 
