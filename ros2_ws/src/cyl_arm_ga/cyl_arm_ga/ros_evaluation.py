@@ -59,16 +59,14 @@ class WorkerPool:
                 and node.count_publishers(f'{ns}/{JOINT_STATES}') >= 1
                 and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 2)
 
-    def wait_ready(self, timeout=WORKER_START_TIMEOUT, settle=1.0):
+    def wait_ready(self, timeout=WORKER_START_TIMEOUT):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
+            # This side sees the graph; the sim and smc may see each other a little later: a
+            # first command sent before the sim's reader matched is lost, and the lockstep
+            # sim publishes its state again until one arrives (sim_node).
             if all(r.services_ready() and self._connected(ns)
                    for ns, r in self.runners.items()):
-                # This side sees the graph; the sim and smc may see each other a little
-                # later, and a command sent before the sim knows the smc would be lost.
-                settle_until = time.monotonic() + settle
-                while time.monotonic() < settle_until:
-                    self.executor.spin_once(timeout_sec=0.05)
                 return
             for namespace, worker in self.workers.items():
                 if worker is not None and not worker.alive():

@@ -8,8 +8,12 @@ Names are relative to the worker's namespace (`f'{ns}/{JOINT_STATES}'`).
 The QoS of `joint_states`, by the sim's mode: what its writer offers and a controller asks.
 
 - `realtime`: what ros2_control's joint_state_broadcaster offers and a ROS user expects —
-  reliable, volatile, keep-last 10. A reader that joins gets the next state (a millisecond
-  later), not a burst of old ones: `ros2 topic echo /joint_states --once` prints one.
+  reliable, volatile, a shallow history. A reader that joins gets the next state (a
+  millisecond later), not a burst of old ones: `ros2 topic echo /joint_states --once` prints
+  one. The history is 100 states (0.1 s at 1 kHz), not 10: a reliable writer drops what a
+  reader has not acknowledged once its history is full, and on a busy host a reader's
+  acknowledgements can be held up for more than 10 ms (seen as "A message was lost!!!" in
+  an `echo --once` while the test suite ran on both cores).
 - `lockstep`: the sim publishes a state and waits for its command, so a controller that
   starts late must still get the current state (transient local), and a reliable writer
   can only resend what it still holds, so a reader slower than the loop (a recorder, the
@@ -68,7 +72,7 @@ def answered_stamp(command):
 
 
 STATE_QOS = {
-    'realtime': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    'realtime': QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE),
     'lockstep': QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL),

@@ -9,10 +9,11 @@ relative: `-r __ns:=/w1` makes a worker.
 
 Modes: `lockstep` — each command advances exactly one control period, then the next state is
 published (`joint_states` is transient local with a history of 1000 states, so a controller
-that starts late still receives the current state and a slow recorder loses none);
+that starts late still receives the current state and a slow recorder loses none; a state
+whose command is 0.5 s overdue is published again, the same message);
 `realtime` — a wall-clock timer advances the plant with the latest command held
-(`joint_states` is reliable, volatile, keep-last 10, as ros2_control's
-joint_state_broadcaster). Names, QoS and status keys: cyl_arm_sim.interface.
+(`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
+a history of 0.1 s at 1 kHz). Names, QoS and status keys: cyl_arm_sim.interface.
 """
 
 import math
@@ -61,6 +62,12 @@ from cyl_arm_sim.spin import run_node
 MODES = ('lockstep', 'realtime')
 # The fastest a Python timer usually keeps; shorter control periods are caught up per tick.
 MIN_TIMER_PERIOD = 1e-3
+# Lockstep: a state whose command has not come after this long is published again, the same
+# message. A controller's answer can be lost while its writer is still being matched with
+# this node's reader (DDS lets neither side see the other's half of the match), and the loop
+# would then wait for it for ever; the controller answers a repeated state with the command
+# it already sent, and a late first answer is ignored by its stamp (command_callback).
+LOCKSTEP_RESEND_AFTER = 0.5  # s
 
 
 
@@ -75,6 +82,7 @@ class SimNode(Node):
         self.add_post_set_parameters_callback(self.apply_parameters_callback)
         self.sim = None
         self.timer = None
+        self._published_at = None  # monotonic s of the last state published
         self._last_warning = 0.0
         self._declare_parameters()
         self.sim = Simulator(self._config_from_parameters())
@@ -94,6 +102,7 @@ class SimNode(Node):
             Float64MultiArray, COMMANDS, self.command_callback, COMMAND_QOS)
         self.reset_service = self.create_service(Trigger, SIM_RESET, self.reset_callback)
         self.latest_command = [0.0, 0.0, 0.0]
+        self.resend_timer = self.create_timer(LOCKSTEP_RESEND_AFTER / 2, self.resend_callback)
 
         self._start_mode()
         length = (f'episode {self.get_parameter("duration").value:g} s' if self.sim.config.steps
@@ -289,6 +298,12 @@ class SimNode(Node):
                 return
             self.publish_state()
 
+    def resend_callback(self):
+        """Lockstep: publish the state that waits for its command again once it is overdue."""
+        if (self.mode == 'lockstep' and self.sim.advancing and self._published_at is not None
+                and time.monotonic() - self._published_at >= LOCKSTEP_RESEND_AFTER):
+            self.publish_state()
+
     def reset_callback(self, request, response):
         self.sim.reset()
         self._wall_start = time.monotonic()
@@ -309,6 +324,7 @@ class SimNode(Node):
         msg.velocity = [float(x[3]), float(x[4]), float(x[5])]
         msg.effort = [float(v) for v in self.sim.tau]
         self.state_publisher.publish(msg)
+        self._published_at = time.monotonic()
         if self.clock_publisher is not None:
             self.clock_publisher.publish(Clock(clock=msg.header.stamp))
 

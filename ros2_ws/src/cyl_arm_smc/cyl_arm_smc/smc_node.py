@@ -102,6 +102,7 @@ class SmcNode(Node):
         self._declare_parameters()
         self._declaring = False
         self.controller = Controller(self._values())
+        self._answered = None  # ((stamp ns, state), command) of the last state answered
         self.memory = new_state()
         self._output = np.zeros((5, 3))
         self._state = np.zeros(6)
@@ -172,6 +173,7 @@ class SmcNode(Node):
             return
         # Built whole, then swapped in: the next control step sees all of it or none of it.
         self.controller = Controller(self._values())
+        self._answered = None  # the new controller answers a repeated state anew
 
     # -- control -------------------------------------------------------------------------------
     def _subscribe_states(self, durability):
@@ -214,6 +216,12 @@ class SmcNode(Node):
             return
         stamp = msg.header.stamp
         stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        key = (stamp_ns, tuple(x))
+        if self._answered is not None and self._answered[0] == key:
+            # a lockstep sim resent a state whose command did not reach it: the same answer,
+            # without a second step of the controller's memory
+            self.command_publisher.publish(self._answered[1])
+            return
         t = stamp_ns / 1e9
         c = self.controller
         out = self._output
@@ -224,6 +232,7 @@ class SmcNode(Node):
         command.layout.dim = [MultiArrayDimension(
             label=f'{COMMAND_LABEL_PREFIX}{stamp_ns}', size=3, stride=3)]
         self.command_publisher.publish(command)
+        self._answered = (key, command)
         if c.publish_diagnostics:
             self._publish_diagnostics(msg.header, out)
 

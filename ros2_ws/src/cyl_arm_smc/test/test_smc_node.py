@@ -171,6 +171,7 @@ class Loop:
         self.states, self.commands, self.statuses = [], [], []
         self.diagnostics = {topic: [] for topic in DIAGNOSTICS}
         self._messages = []  # the command messages as received (with their layout)
+        self.received = []   # every command message, in arrival order
         self._answers = []   # commands received since the last one passed on, not yet used
         self._lock = threading.Lock()
         self._limit = self._forwarded = 0
@@ -214,6 +215,7 @@ class Loop:
 
     def _command_callback(self, msg):
         with self._lock:
+            self.received.append(msg)
             self._answers.append(msg)
             self._match()
             self._forward()
@@ -260,28 +262,26 @@ class Loop:
                 return future.result()
         raise AssertionError(f'no reply to {attempts} request(s)')
 
-    def reset(self, wait_until, attempts=3):
+    def reset(self, wait_until):
         """Reset the sim while the loop is held (the held command is dropped) and wait for the
-        state at t = 0 and its answer. The reset is repeated if no answer comes: the smc's
-        first command can be lost while its publisher is still being matched with this
-        node. Returns the index of the state at t = 0."""
-        for _ in range(attempts):
-            with self._lock:
-                assert len(self.commands) >= len(self.states) - 1, 'the loop is not held'
-                del self.states[len(self.commands):]  # a state at t = 0 nobody answered
-                index = len(self.states)
-                self._forwarded = self._limit = index
-                self._answers.clear()
-                self._new_episode = True
-                self._since = min(self._since, time.time_ns())
-            # sent once: a second reset after a slow reply would restart the episode
-            assert self.call(lambda: self.reset_client.call_async(Trigger.Request()),
-                             wait_until).success
-            if wait_until(lambda i=index: len(self.commands) > i, REPLY_TIMEOUT / 4):
-                self.run_to(index, wait_until)
-                assert stamp_ns(self.states[index]) == 0
-                return index
-        raise AssertionError(f'no answer to the state at t = 0 after {attempts} resets')
+        state at t = 0 and its answer (should the smc's first answer be lost while its writer
+        is still being matched with this node, the lockstep sim publishes the state again and
+        the smc answers it again). Returns the index of the state at t = 0."""
+        with self._lock:
+            assert len(self.commands) >= len(self.states) - 1, 'the loop is not held'
+            del self.states[len(self.commands):]  # a state at t = 0 nobody answered
+            index = len(self.states)
+            self._forwarded = self._limit = index
+            self._answers.clear()
+            self._new_episode = True
+            self._since = min(self._since, time.time_ns())
+        assert self.call(lambda: self.reset_client.call_async(Trigger.Request()),
+                         wait_until).success
+        assert wait_until(lambda: len(self.commands) > index, REPLY_TIMEOUT), \
+            'no answer to the state at t = 0 after the reset'
+        self.run_to(index, wait_until)
+        assert stamp_ns(self.states[index]) == 0
+        return index
 
     def drop_before(self, index):
         """Forget the states and commands before `index` (the loop held at or after it)."""
@@ -539,6 +539,16 @@ def test_a_reset_clears_the_fuzzy_memory(processes, ros_context, wait_until):
         assert loop.get(wait_until)['law'] == 'fuzzy_smc'  # from the parameter file
         assert loop.reset(wait_until) == 0
         loop.run_to(15, wait_until)
+        # held at state 15, the lockstep sim publishes it again; the smc answers each repeat
+        # with the command it sent (a second step would have found ṡ = 0: another command)
+        stamp = stamp_ns(loop.states[15])
+
+        def answers():
+            return [m for m in loop.received if answered_stamp(m) == stamp]
+        assert wait_until(lambda: len(answers()) >= 3, REPLY_TIMEOUT), \
+            f'the held state was not answered again ({len(answers())} answer(s))'
+        for answer in answers():
+            assert_bitwise_equal(answer.data, loop.commands[15])
         offline = Offline(fuzzy)
         loop.check_commands(offline, range(0, 16))
         # ṡ does matter: without the memory of state 4, command 5 would differ
