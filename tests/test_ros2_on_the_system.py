@@ -255,10 +255,14 @@ def test_bag_of_an_optimizer_run_shows_in_info_and_plays_to_echo(
     wait_for_daemon_graph(
         lambda node: [] if node.count_subscribers('/bagrun/w1/joint_states') else ['echo'],
         COMMAND_TIMEOUT, 'the echo of the played topic')
+    # looped: the player's publisher may match the echo only after a first pass (neither
+    # side can see the other's half of the match); the echo takes the first it is sent
     play = processes.start(['ros2', 'bag', 'play', str(bag), '--topics',
-                            '/bagrun/w1/joint_states', '--delay', '2'])
+                            '/bagrun/w1/joint_states', '--loop'], stdin=subprocess.DEVNULL)
     output, _ = echo.communicate(timeout=60)
     assert echo.returncode == 0, output
     message = yaml.safe_load(output.split('---\n')[0])
     assert message['name'] == ['theta1', 'q2', 'q3']
-    play.wait(timeout=60)
+    assert play.poll() is None, 'the looping player ended by itself'
+    os.killpg(play.pid, signal.SIGINT)
+    assert play.wait(timeout=30) == 0

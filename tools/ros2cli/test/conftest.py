@@ -2,11 +2,12 @@
 
 The test nodes (graph_nodes.py) run in the test's own rclpy context, spun in a thread, or
 as a subprocess; the `ros2` command always runs as its own process over DDS on localhost.
-The session's `ros2` daemon is started first and stopped at the end; a graph of test nodes
-is handed to a test once the daemon's graph holds all of it, so that a command answered by
-the daemon sees what the test started.
+Each module runs on a ROS domain of its own, whose `ros2` daemon is started first and
+stopped at the end; a graph of test nodes is handed to a test once the daemon's graph holds
+all of it, so that a command answered by the daemon sees what the test started.
 """
 
+import os
 import pathlib
 import sys
 import threading
@@ -30,16 +31,24 @@ from cli_runner import start_ros2  # noqa: E402
 DAEMON_GRAPH_TIMEOUT = 30.0  # seconds for the daemon to discover a test's nodes
 
 
-@pytest.fixture(scope='session', autouse=True)
-def ros2_daemon():
-    """The daemon of the session's domain, for every test here; stopped at the end."""
-    started = finish(start_ros2('daemon', 'start'))
-    assert started.stdout in ('The daemon has been started\n',
-                              'The daemon is already running\n'), started
-    yield
-    stopped = finish(start_ros2('daemon', 'stop'))  # unless a test stopped it already
-    assert stopped.stdout in ('The daemon has been stopped\n',
-                              'The daemon is not running\n'), stopped
+@pytest.fixture(scope='module', autouse=True)
+def ros2_daemon(spare_domains):
+    """A ROS domain of the module's own and its daemon, stopped at the end of the module:
+    the graph its tests list exactly holds what they started (a node that another test file
+    on this worker ended without a clean shutdown stays in that domain's graph until its
+    lease ends, or for good if it was left running)."""
+    session_domain = os.environ['ROS_DOMAIN_ID']
+    (os.environ['ROS_DOMAIN_ID'],) = (str(domain) for domain in spare_domains(1))
+    try:
+        started = finish(start_ros2('daemon', 'start'))
+        assert started.stdout in ('The daemon has been started\n',
+                                  'The daemon is already running\n'), started
+        yield
+        stopped = finish(start_ros2('daemon', 'stop'))  # unless a test stopped it already
+        assert stopped.stdout in ('The daemon has been stopped\n',
+                                  'The daemon is not running\n'), stopped
+    finally:
+        os.environ['ROS_DOMAIN_ID'] = session_domain
 
 
 def endpoints_missing_in_daemon(nodes, absent=()):

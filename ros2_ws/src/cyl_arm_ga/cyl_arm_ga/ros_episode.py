@@ -286,23 +286,23 @@ class RosEpisodeRunner:
     def _drain(self):
         """Take every state that arrived (raw CDR bytes), without an executor."""
         handle = self.state_subscription.handle
-        taken = 0
+        new_states = 0
         with handle:
             while True:
                 message = handle.take_message(JointState, True)
                 if message is None:
                     break
-                taken += 1
                 if not self._collecting:
                     continue
                 raw, info = message
                 stamp = stamp_ns(raw)
+                if self._samples and stamp == stamp_ns(self._samples[-1][1]):
+                    continue  # the sim published a state again: its command is overdue
                 if stamp == 0:
                     self._samples = []  # the reset's initial state starts the episode
-                elif self._samples and stamp == stamp_ns(self._samples[-1][1]):
-                    continue  # the same state twice (never from our sim; be safe)
                 self._samples.append((info.get('received_timestamp') or time.time_ns(), raw))
-        if taken:
+                new_states += 1
+        if new_states:  # a repeated state is no progress: a hung smc is still detected
             self._progress()
 
     def _status_callback(self, msg):

@@ -134,15 +134,15 @@ def bag_path(path):
 
 def _segments(messages):
     """Cut a [(log_time, raw)] stream where a state stamped 0 starts an episode, as
-    RosEpisodeRunner does: every stamp 0 starts anew (a reset, or the sim resending its
-    unanswered initial state), and a resent state (the stamp just seen) is dropped."""
+    RosEpisodeRunner does: a stamp 0 starts anew (a reset), and a resent state (the stamp
+    just seen: the lockstep sim repeats a state whose command is overdue) is dropped."""
     segments = []
     for log_time, raw in messages:
         stamp = stamp_ns(raw)
+        if segments and segments[-1] and stamp == stamp_ns(segments[-1][-1][1]):
+            continue  # a state published again (its command was overdue), its stamp 0 too
         if stamp == 0 or not segments:
             segments.append([])
-        elif segments[-1] and stamp == stamp_ns(segments[-1][-1][1]):
-            continue
         segments[-1].append((log_time, raw))
     return segments
 
