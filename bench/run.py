@@ -162,6 +162,8 @@ def main(argv=None):
             results['figures']['1_twin_episode'] = [
                 twin_figures.episode_cost(c_loop, name, s['episode_pairs'])
                 for name in ('paper', '1khz')]
+            results['figures']['1b_full_episode'] = [
+                twin_figures.full_episode_cost('paper', s['episode_pairs'])]
         if 'throughput' in only or 'e2e' in only:
             progress('2. population throughput')
             sizes = s['sizes'] if 'throughput' in only else (20,)

@@ -118,6 +118,27 @@ def episode_cost(c_loop, scenario_name, repeats):
         ns_per_step_c=stats.summary([t / steps * 1e9 for t in c_times]), numba_threads=1)
 
 
+def full_episode_cost(scenario_name, repeats):
+    """Figure 1b: one episode with its traces and every metric of SPEC 3 (Twin.episode, what
+    `evaluate` times) / the fitness-only episode (Twin.fitness of one individual)."""
+    twin = Twin(get_scenario(scenario_name))
+    genes = np.array(EPISODE_GAINS[scenario_name])
+    numba.set_num_threads(1)
+    twin.episode(genes)  # compile or load the kernels outside the timing
+    twin.fitness(genes[None])
+    full_times, fitness_times = [], []
+    for r in range(repeats):
+        pair = ((full_times, lambda: twin.episode(genes)),
+                (fitness_times, lambda: twin.fitness(genes[None])))
+        for times, call in (pair if r % 2 == 0 else pair[::-1]):
+            times.append(stats.timed(call)[0])
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return stats.figure(
+        f'episode with traces and all metrics, {scenario_name}', 'ms/episode',
+        [t * 1e3 for t in full_times], 'fitness-only episode (Twin.fitness)',
+        [t * 1e3 for t in fitness_times], target=2.0, numba_threads=1)
+
+
 def stable_population(n, seed=0):
     """Random gain sets that run the whole episode at 10 kHz and 1 kHz (a/b·Δ ≪ 1)."""
     rng = np.random.default_rng(seed)

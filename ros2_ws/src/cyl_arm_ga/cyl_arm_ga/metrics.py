@@ -28,28 +28,45 @@ def sum_of_squares(e):
     return total
 
 
+@jit
+def per_joint_sums(t, e, tau, t_from):
+    """(6, 3): per joint Σ_k e², Σ_k |e|, Σ_k t·|e|, max_{t_k >= t_from} |e|, Σ_{k>=1} |Δτ|
+    and max_k |τ|, in one pass over the samples in their order (a NaN propagates into the
+    maxima, as numpy's max would)."""
+    sums = np.zeros((6, 3))
+    for k in range(e.shape[0]):
+        for i in range(3):
+            a = abs(e[k, i])
+            sums[0, i] += e[k, i] * e[k, i]
+            sums[1, i] += a
+            sums[2, i] += t[k] * a
+            if t[k] >= t_from and (a > sums[3, i] or a != a):
+                sums[3, i] = a
+    for k in range(tau.shape[0]):
+        for i in range(3):
+            if k > 0:
+                sums[4, i] += abs(tau[k, i] - tau[k - 1, i])
+            a = abs(tau[k, i])
+            if a > sums[5, i] or a != a:
+                sums[5, i] = a
+    return sums
+
+
 def episode_metrics(t, e, tau, dt, duration, t_from):
     """Metrics of one episode: t (K,), e (K, 3), tau (K, 3); returns a dict of floats, with
     per-joint lists under `<metric>_per_joint`."""
-    t = np.asarray(t, dtype=float)
-    e = np.asarray(e, dtype=float)
-    tau = np.asarray(tau, dtype=float)
-    abs_e = np.abs(e)
-    per_joint = {
-        'ise': dt * np.sum(e * e, axis=0),
-        'iae': dt * np.sum(abs_e, axis=0),
-        'itae': dt * np.sum(t[:, None] * abs_e, axis=0),
-        'e_max': (abs_e[t >= t_from].max(axis=0) if np.any(t >= t_from)
-                  else np.zeros(3)),
-        'chattering': np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / duration,
-        'tau_peak': np.abs(tau).max(axis=0) if len(tau) else np.zeros(3),
-    }
+    t = np.ascontiguousarray(t, dtype=float)
+    e = np.ascontiguousarray(e, dtype=float).reshape(-1, 3)
+    tau = np.ascontiguousarray(tau, dtype=float).reshape(-1, 3)
+    sums = per_joint_sums(t, e, tau, float(t_from))
+    per_joint = {'ise': dt * sums[0], 'iae': dt * sums[1], 'itae': dt * sums[2],
+                 'e_max': sums[3], 'chattering': sums[4] / duration, 'tau_peak': sums[5]}
     result = {}
     for name, values in per_joint.items():
         summed = values.max() if name in ('e_max', 'tau_peak') else values.sum()
         result[name] = float(summed)
         result[name + '_per_joint'] = [float(v) for v in values]
-    result['ise'] = dt * sum_of_squares(np.ascontiguousarray(e)) if len(e) else 0.0
+    result['ise'] = dt * sum_of_squares(e) if len(e) else 0.0
     result['normalized_ise'] = result['ise'] / duration
     return result
 
