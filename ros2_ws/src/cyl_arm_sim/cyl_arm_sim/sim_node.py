@@ -10,7 +10,8 @@ relative: `-r __ns:=/w1` makes a worker.
 Modes: `lockstep` — each command advances exactly one control period, then the next state is
 published (`joint_states` is transient local with a history of 1000 states, so a controller
 that starts late still receives the current state and a slow recorder loses none; a state
-whose command is 0.5 s overdue is published again, the same message);
+whose command is 0.5 s overdue is published again, the same message, to a controller that
+labels its commands);
 `realtime` — a wall-clock timer advances the plant with the latest command held
 (`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
 a history of 0.1 s at 1 kHz). Names, QoS and status keys: cyl_arm_sim.interface.
@@ -66,7 +67,9 @@ MIN_TIMER_PERIOD = 1e-3
 # message. A controller's answer can be lost while its writer is still being matched with
 # this node's reader (DDS lets neither side see the other's half of the match), and the loop
 # would then wait for it for ever; the controller answers a repeated state with the command
-# it already sent, and a late first answer is ignored by its stamp (command_callback).
+# it already sent, and a late first answer is ignored by its stamp (command_callback). Not
+# to a controller that does not say which state it answers (no stamp label): it could answer
+# a repeat too, and its second answer would be taken for the next state's.
 LOCKSTEP_RESEND_AFTER = 0.5  # s
 
 
@@ -83,6 +86,7 @@ class SimNode(Node):
         self.sim = None
         self.timer = None
         self._published_at = None  # monotonic s of the last state published
+        self._controller_labels = None  # whether its commands say what they answer (None: ?)
         self._last_warning = 0.0
         self._declare_parameters()
         self.sim = Simulator(self._config_from_parameters())
@@ -280,6 +284,7 @@ class SimNode(Node):
         if self.mode != 'lockstep' or not self.sim.advancing:
             return
         answered = answered_stamp(msg)
+        self._controller_labels = answered is not None
         if answered is not None and answered != self.sim.stamp_ns:
             return  # the answer to an older state (e.g. a late controller's first answers)
         status = self.sim.step(command)
@@ -301,6 +306,7 @@ class SimNode(Node):
     def resend_callback(self):
         """Lockstep: publish the state that waits for its command again once it is overdue."""
         if (self.mode == 'lockstep' and self.sim.advancing and self._published_at is not None
+                and self._controller_labels is not False
                 and time.monotonic() - self._published_at >= LOCKSTEP_RESEND_AFTER):
             self.publish_state()
 

@@ -123,9 +123,9 @@ class Probe:
     new state with `respond(state)`), calls sim/reset and the sim's parameter services.
 
     A message with the stamp and the values of the last state is that state again (the
-    lockstep sim repeats a state whose command is overdue): it is counted, not recorded again,
-    so that `states` holds each state once and `respond` is asked once; its answer is sent
-    again. States published before
+    lockstep sim repeats a state whose command is overdue until it knows that its controller
+    does not label its commands: this one does not): it is counted, not recorded again, so
+    that `states` holds each state once and `respond` answers it once. States published before
     `since` (system time, ns; the sim's transient-local history) are ignored.
     """
 
@@ -135,7 +135,6 @@ class Probe:
         self.resends = 0
         self.statuses = []
         self.respond = None
-        self._answer = None  # what respond() answered to the last state
         self.state_subscription = None
         self.since = 0
         self.command_publisher = self.node.create_publisher(
@@ -167,16 +166,12 @@ class Probe:
         if (last is not None and stamp_ns(msg) == stamp_ns(last)
                 and rows([msg])[1].tobytes() == rows([last])[1].tobytes()):
             self.resends += 1
-            if self._answer is not None:
-                self.send(self._answer)  # the answer did not reach the sim: the same again
             return
         self.states.append(msg)
-        self._answer = None
         if self.respond is not None:
             tau = self.respond(msg)
             if tau is not None:
                 self.send(tau)
-                self._answer = tau
 
     def send(self, tau):
         self.command_publisher.publish(Float64MultiArray(data=[float(v) for v in tau]))
@@ -564,15 +559,20 @@ def test_a_refused_command_does_not_move_the_plant_and_is_logged(episode, wait_u
 
 
 # -- an overdue command -------------------------------------------------------------------------
-def test_a_lockstep_state_whose_command_is_overdue_is_published_again(episode, wait_until):
-    """Nobody answers the state at t = 0: the sim publishes the same message again, every
+def test_a_lockstep_state_whose_command_is_overdue_is_published_again(
+        processes, probe, tmp_path, wait_until):
+    """Nobody answers the initial state: the sim publishes the same message again, every
     LOCKSTEP_RESEND_AFTER (a first command lost to a match still being made is not waited
-    for for ever), without advancing; the answer that then comes steps it once."""
-    probe = episode
+    for for ever), without advancing. Once a command without a stamp label came, it stops:
+    such a controller could answer a repeat too, and that answer would drive the next state."""
+    lockstep(processes, probe, tmp_path, wait_until, 'scenario:=1khz')
     assert wait_until(lambda: probe.resends >= 2, REPLY_TIMEOUT), \
         'the state waiting for its command was not published again'
     assert len(probe.states) == 1 and probe.status()['step'] == '0'
-    one_step_is_the_cores(probe, wait_until)
+    one_step_is_the_cores(probe, wait_until)  # an unlabelled command: one step
+    resends = probe.resends
+    time.sleep(QUIET + 1.0)  # more than two resend periods
+    assert (probe.resends, len(probe.states)) == (resends, 2)
 
 
 # -- divergence --------------------------------------------------------------------------------
