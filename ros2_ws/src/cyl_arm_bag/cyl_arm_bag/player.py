@@ -42,7 +42,10 @@ class Player:
         self._lock = threading.Lock()
         self._anchor = None  # (monotonic s, bag time ns at that instant) while playing
         self._paused_at = None  # bag time ns while paused (None: running)
-        self._start_paused = start_paused
+        if start_paused:
+            # paused before a publisher exists: a SPACE (or resume()) that comes as soon as
+            # a subscriber sees them resumes, it does not pause a player that never started
+            self.pause()
         self._publishers = {}
         remap = remap or {}
         for topic in reader.topics:
@@ -119,8 +122,6 @@ class Player:
 
     def play(self):
         """Publish the bag (again and again with `loop`); returns the number of messages sent."""
-        if self._start_paused:
-            self.pause()
         clock_thread = None
         if self._clock_publisher is not None:
             clock_thread = threading.Thread(target=self._publish_clock, daemon=True)

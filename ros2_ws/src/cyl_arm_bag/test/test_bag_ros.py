@@ -135,3 +135,28 @@ def test_player_republishes_the_recorded_bytes_with_recorded_timing(tmp_path, ro
     stamps = [c.sec * 10**9 + c.nanosec for c in clocks]
     assert len(stamps) >= 5 and stamps == sorted(stamps)
     assert start <= stamps[0] and stamps[-1] <= start + 1.2e9
+
+
+def test_a_player_started_paused_is_paused_before_it_plays(tmp_path, ros_context):
+    """Paused from its construction: a resume that comes before play() (a SPACE sent as soon
+    as a subscriber sees the publishers) resumes it; it once paused a player not yet playing,
+    which then waited for ever."""
+    with BagWriter(tmp_path / 'short') as bag:
+        for i in range(3):
+            bag.write_message('/joint_states', joint_state(i), 1_000_000_000 + i * 1_000_000)
+    node = rclpy.create_node('rosbag2_player', context=ros_context)
+    player = Player(node, BagReader(tmp_path / 'short'), start_paused=True)
+    try:
+        assert player.is_paused
+        player.toggle_paused()  # the SPACE
+        assert not player.is_paused
+        sent = []
+        playing = threading.Thread(target=lambda: sent.append(player.play()))
+        playing.start()
+        playing.join(10)
+        assert not playing.is_alive(), 'the player did not play the resumed bag'
+        assert sent == [3]
+    finally:
+        player.stop()
+        player.destroy()
+        node.destroy_node()
