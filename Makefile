@@ -17,8 +17,10 @@ run: setup
 lint: setup
 	@$(ROS) ruff check .
 
-# one worker process per core, each test file on one worker (module fixtures start once)
-TEST_WORKERS ?= 2
+# TEST_WORKERS=2: one worker process per core, each test file on one worker (about 7 min
+# instead of 12); the default is one process, because two sources of chance failures were
+# seen only with two workers (README, "On a fresh machine")
+TEST_WORKERS ?= 0
 test: setup lint
 	@$(ROS) python -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
