@@ -53,6 +53,10 @@ from cyl_arm_smc.reference import Sine
 # Deep reader history: the optimizer must not lose states even if it lags the loop.
 RECORD_QOS = RECORDER_QOS
 SINE_FIELDS = ('amplitude', 'frequency', 'phase', 'offset')
+# s: a parameter call still unanswered after this is sent again. A call or its answer can be
+# lost (one CI run: a worker's smc never answered one, after many); setting the same values
+# twice is harmless, and only an answer to this episode's call moves the episode on.
+PARAMETERS_RESEND_AFTER = 2.0
 NOMINAL_FIELDS = ('m1', 'm2', 'm3', 'I1', 'g')
 
 
@@ -177,6 +181,9 @@ class RosEpisodeRunner:
             DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
         self._statuses = {}    # episode number -> its latest sim/status values
         self._announced = -1   # the newest episode a reset's status announced
+        self._call = None      # (client, request, answered, sent at) of the parameter call
+        self._call_number = 0  # answers to an earlier call than this one are stale
+        self.resent_calls = 0
         self._idle()
 
     def _idle(self):
@@ -227,7 +234,25 @@ class RosEpisodeRunner:
         self._sending = values
         request = SetParametersAtomically.Request(
             parameters=[_parameter(k, v) for k, v in changed.items()])
-        self.sim_parameter_client.call_async(request).add_done_callback(self._plant_done)
+        self._set_parameters(self.sim_parameter_client, request, self._plant_done)
+
+    def _set_parameters(self, client, request, answered):
+        self._call_number += 1
+        self._call = (client, request, answered, time.monotonic())
+        self._send_call()
+
+    def _send_call(self):
+        client, request, answered, _ = self._call
+        number = self._call_number
+        self._call = (client, request, answered, time.monotonic())
+        client.call_async(request).add_done_callback(
+            lambda future: answered(future) if number == self._call_number else None)
+
+    def _resend_overdue_call(self):
+        if self.phase in ('plant', 'parameters') and (
+                time.monotonic() - self._call[3] > PARAMETERS_RESEND_AFTER):
+            self.resent_calls += 1
+            self._send_call()
 
     def _plant_done(self, future):
         if self.phase != 'plant':
@@ -245,7 +270,7 @@ class RosEpisodeRunner:
         self.phase = 'parameters'
         request = SetParametersAtomically.Request(parameters=controller_parameters(
             self.spec, self._publish_diagnostics, gains=not self._keep_gains))
-        self.parameter_client.call_async(request).add_done_callback(self._parameters_done)
+        self._set_parameters(self.parameter_client, request, self._parameters_done)
 
     def _parameters_done(self, future):
         if self.phase != 'parameters':
@@ -343,12 +368,13 @@ class RosEpisodeRunner:
             self._check_finished()
         elif self.phase == 'reset':
             self._drain()
+        self._resend_overdue_call()
         if self.phase in ('plant', 'parameters', 'reset', 'running'):
             if time.monotonic() - self._last_progress > self.stall_timeout:
                 self._fail(WorkerFailure(
                     f'{self.namespace}: no progress for {self.stall_timeout:g} s in phase '
                     f'{self.phase} ({len(self._samples)} of {self.spec.scenario.steps + 1} '
-                    'states)'))
+                    f'states, {self.resent_calls} parameter call(s) resent)'))
         return self.phase in ('finished', 'failed')
 
     def result(self):

@@ -10,6 +10,7 @@ import subprocess
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
+from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
@@ -179,3 +180,62 @@ def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin
     assert_bitwise_equal([m.effort for m in states[1:]], twin.traces[:, 0])
 
 
+
+
+def test_a_parameter_call_left_unanswered_is_sent_again_and_its_answer_moves_the_episode_on(
+        ros_context, wait_until):
+    """A worker whose smc takes the episode's parameter call and never answers it (as one
+    CI run saw): the runner sends the call again, and the answer to the repeat moves it on
+    to the reset. Parameter servers of this test's own, taken from by hand, stand in for
+    the sim and the smc."""
+    namespace = '/forgetful_worker'
+    node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
+    servers = rclpy.create_node('servers', namespace=namespace, context=ros_context,
+                                start_parameter_services=False)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)  # `servers` is never spun: its requests are taken below
+    calls = {'sim': [], 'smc': []}
+    services = {name: servers.create_service(
+        SetParametersAtomically, f'{name}/set_parameters_atomically', lambda *_: None)
+        for name in calls}
+
+    def serve():
+        for name, service in services.items():
+            with service.handle:
+                request, header = service.handle.service_take_request(
+                    SetParametersAtomically.Request)
+            if request is None:
+                continue
+            calls[name].append(request)
+            if name == 'smc' and len(calls['smc']) == 1:
+                continue  # the first call to the smc is never answered
+            response = SetParametersAtomically.Response()
+            response.result.successful = True
+            service.send_response(response, header)
+
+    def spin_until(condition, timeout):
+        def spun():
+            executor.spin_once(timeout_sec=0.05)
+            serve()
+            runner.poll()
+            return condition()
+        return wait_until(spun, timeout, interval=0.0)
+    runner = RosEpisodeRunner(node, namespace, short('1khz', 0.01), stall_timeout=20.0)
+    try:
+        clients = (runner.sim_parameter_client, runner.parameter_client)
+        assert wait_until(lambda: all(c.service_is_ready() for c in clients), START_TIMEOUT), \
+            'the runner did not discover the two parameter services'
+        runner.start(CONVENTIONAL)
+        assert spin_until(lambda: runner.phase != 'plant', REPLY_TIMEOUT), \
+            f'the sim\'s parameter call was not answered ({len(calls["sim"])} taken)'
+        assert spin_until(lambda: runner.phase == 'reset', REPLY_TIMEOUT), \
+            f'no answer moved the runner on from {runner.phase!r} ({len(calls["smc"])} ' \
+            'smc calls taken)'
+        assert len(calls['sim']) == 1 and runner.resent_calls == 1
+        assert len(calls['smc']) == 2
+        assert calls['smc'][1].parameters == calls['smc'][0].parameters
+    finally:
+        runner.close()
+        executor.shutdown()
+        servers.destroy_node()
+        node.destroy_node()
