@@ -53,10 +53,12 @@ from cyl_arm_smc.reference import Sine
 # Deep reader history: the optimizer must not lose states even if it lags the loop.
 RECORD_QOS = RECORDER_QOS
 SINE_FIELDS = ('amplitude', 'frequency', 'phase', 'offset')
-# s: a parameter call still unanswered after this is sent again. A call or its answer can be
-# lost (one CI run: a worker's smc never answered one, after many); setting the same values
-# twice is harmless, and only an answer to this episode's call moves the episode on.
-PARAMETERS_RESEND_AFTER = 2.0
+# s: a call still unanswered after this is sent again. A call or its answer can be lost (one
+# CI run: a worker's smc never answered a parameter call, after many). Setting the same values
+# twice is harmless, and only an answer to this episode's call moves the episode on; a reset
+# is sent again only while its episode is not announced, and should both resets happen, the
+# second one's initial state starts the recording over.
+RESEND_AFTER = 2.0
 NOMINAL_FIELDS = ('m1', 'm2', 'm3', 'I1', 'g')
 
 
@@ -181,7 +183,7 @@ class RosEpisodeRunner:
             DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
         self._statuses = {}    # episode number -> its latest sim/status values
         self._announced = -1   # the newest episode a reset's status announced
-        self._call = None      # (client, request, answered, sent at) of the parameter call
+        self._call = None      # (client, request, answered, sent at) of the pending call
         self._call_number = 0  # answers to an earlier call than this one are stale
         self.resent_calls = 0
         self._idle()
@@ -234,9 +236,9 @@ class RosEpisodeRunner:
         self._sending = values
         request = SetParametersAtomically.Request(
             parameters=[_parameter(k, v) for k, v in changed.items()])
-        self._set_parameters(self.sim_parameter_client, request, self._plant_done)
+        self._call_service(self.sim_parameter_client, request, self._plant_done)
 
-    def _set_parameters(self, client, request, answered):
+    def _call_service(self, client, request, answered):
         self._call_number += 1
         self._call = (client, request, answered, time.monotonic())
         self._send_call()
@@ -249,8 +251,9 @@ class RosEpisodeRunner:
             lambda future: answered(future) if number == self._call_number else None)
 
     def _resend_overdue_call(self):
-        if self.phase in ('plant', 'parameters') and (
-                time.monotonic() - self._call[3] > PARAMETERS_RESEND_AFTER):
+        waiting = self.phase in ('plant', 'parameters') or (
+            self.phase == 'reset' and not self._reset_answered)
+        if waiting and time.monotonic() - self._call[3] > RESEND_AFTER:
             self.resent_calls += 1
             self._send_call()
 
@@ -270,7 +273,7 @@ class RosEpisodeRunner:
         self.phase = 'parameters'
         request = SetParametersAtomically.Request(parameters=controller_parameters(
             self.spec, self._publish_diagnostics, gains=not self._keep_gains))
-        self._set_parameters(self.parameter_client, request, self._parameters_done)
+        self._call_service(self.parameter_client, request, self._parameters_done)
 
     def _parameters_done(self, future):
         if self.phase != 'parameters':
@@ -286,7 +289,7 @@ class RosEpisodeRunner:
         self._collecting = True
         self._before_reset = self._announced  # the reset announces a newer episode
         self._progress()
-        self.reset_client.call_async(Trigger.Request()).add_done_callback(self._reset_done)
+        self._call_service(self.reset_client, Trigger.Request(), self._reset_done)
 
     def _reset_done(self, future):
         if self.phase != 'reset':
@@ -301,9 +304,8 @@ class RosEpisodeRunner:
         self._check_running()
 
     def _check_running(self):
-        """Running once the reset is answered and sim/status announced its episode."""
-        if self.phase == 'reset' and self._reset_answered and (
-                self._announced > self._before_reset):
+        """Running once sim/status announced the reset's episode (its answer may be lost)."""
+        if self.phase == 'reset' and self._announced > self._before_reset:
             self._episode = self._announced
             self.phase = 'running'
             self._check_finished()
@@ -374,7 +376,7 @@ class RosEpisodeRunner:
                 self._fail(WorkerFailure(
                     f'{self.namespace}: no progress for {self.stall_timeout:g} s in phase '
                     f'{self.phase} ({len(self._samples)} of {self.spec.scenario.steps + 1} '
-                    f'states, {self.resent_calls} parameter call(s) resent)'))
+                    f'states; calls resent by this runner: {self.resent_calls})'))
         return self.phase in ('finished', 'failed')
 
     def result(self):

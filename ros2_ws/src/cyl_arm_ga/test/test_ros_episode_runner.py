@@ -8,6 +8,7 @@ import dataclasses
 import subprocess
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParametersAtomically
@@ -18,13 +19,17 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from cyl_arm_ga.ros_episode import RosEpisodeRunner
 from cyl_arm_ga.twin import Twin
 from cyl_arm_ga.workers import executable
+from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.scenarios import config_path
 from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_sim.simulator import READY
 from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
 from cyl_arm_smc.presets import load_preset
@@ -182,35 +187,44 @@ def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin
 
 
 
-def test_a_parameter_call_left_unanswered_is_sent_again_and_its_answer_moves_the_episode_on(
+def test_calls_left_unanswered_are_sent_again_and_their_answers_move_the_episode_on(
         ros_context, wait_until):
     """A worker whose smc takes the episode's parameter call and never answers it (as one
-    CI run saw): the runner sends the call again, and the answer to the repeat moves it on
-    to the reset. Parameter servers of this test's own, taken from by hand, stand in for
-    the sim and the smc."""
+    CI run saw), and whose sim drops the first reset: the runner sends each call again, and
+    the answers to the repeats move it on to the running episode. Servers of this test's
+    own, taken from by hand, stand in for the sim and the smc."""
     namespace = '/forgetful_worker'
     node = rclpy.create_node('evaluator', namespace=namespace, context=ros_context)
     servers = rclpy.create_node('servers', namespace=namespace, context=ros_context,
                                 start_parameter_services=False)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)  # `servers` is never spun: its requests are taken below
-    calls = {'sim': [], 'smc': []}
-    services = {name: servers.create_service(
-        SetParametersAtomically, f'{name}/set_parameters_atomically', lambda *_: None)
-        for name in calls}
+    status = servers.create_publisher(DiagnosticStatus, 'sim/status', STATUS_QOS)
+    services = {
+        'sim': servers.create_service(SetParametersAtomically, 'sim/set_parameters_atomically',
+                                      lambda *_: None),
+        'smc': servers.create_service(SetParametersAtomically, 'smc/set_parameters_atomically',
+                                      lambda *_: None),
+        'reset': servers.create_service(Trigger, 'sim/reset', lambda *_: None)}
+    calls = {name: [] for name in services}
 
     def serve():
         for name, service in services.items():
             with service.handle:
-                request, header = service.handle.service_take_request(
-                    SetParametersAtomically.Request)
+                request, header = service.handle.service_take_request(service.srv_type.Request)
             if request is None:
                 continue
             calls[name].append(request)
-            if name == 'smc' and len(calls['smc']) == 1:
-                continue  # the first call to the smc is never answered
-            response = SetParametersAtomically.Response()
-            response.result.successful = True
+            if name != 'sim' and len(calls[name]) == 1:
+                continue  # the first call to the smc and the first reset are never answered
+            response = service.srv_type.Response()
+            if name == 'reset':
+                response.success = True
+                status.publish(DiagnosticStatus(values=[
+                    KeyValue(key=EPISODE_KEY, value='1'), KeyValue(key=STEP_KEY, value='0'),
+                    KeyValue(key=STATUS_KEY, value=READY)]))
+            else:
+                response.result.successful = True
             service.send_response(response, header)
 
     def spin_until(condition, timeout):
@@ -222,17 +236,14 @@ def test_a_parameter_call_left_unanswered_is_sent_again_and_its_answer_moves_the
         return wait_until(spun, timeout, interval=0.0)
     runner = RosEpisodeRunner(node, namespace, short('1khz', 0.01), stall_timeout=20.0)
     try:
-        clients = (runner.sim_parameter_client, runner.parameter_client)
-        assert wait_until(lambda: all(c.service_is_ready() for c in clients), START_TIMEOUT), \
-            'the runner did not discover the two parameter services'
+        assert wait_until(runner.services_ready, START_TIMEOUT), \
+            'the runner did not discover the sim\'s and the smc\'s services'
         runner.start(CONVENTIONAL)
-        assert spin_until(lambda: runner.phase != 'plant', REPLY_TIMEOUT), \
-            f'the sim\'s parameter call was not answered ({len(calls["sim"])} taken)'
-        assert spin_until(lambda: runner.phase == 'reset', REPLY_TIMEOUT), \
-            f'no answer moved the runner on from {runner.phase!r} ({len(calls["smc"])} ' \
-            'smc calls taken)'
-        assert len(calls['sim']) == 1 and runner.resent_calls == 1
-        assert len(calls['smc']) == 2
+        assert spin_until(lambda: runner.phase == 'running', REPLY_TIMEOUT), \
+            f'the runner did not get to the running episode: {runner.phase!r}, calls taken: ' \
+            f'{ {name: len(taken) for name, taken in calls.items()} }'
+        assert [len(calls[name]) for name in ('sim', 'smc', 'reset')] == [1, 2, 2]
+        assert runner.resent_calls == 2
         assert calls['smc'][1].parameters == calls['smc'][0].parameters
     finally:
         runner.close()
