@@ -12,14 +12,10 @@ announces after the reset. The Episode is then computed from the recorded stream
 episode.episode_from_states, as a bag's episodes are.
 """
 
-import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
-from rcl_interfaces.msg import Parameter
-from rcl_interfaces.msg import ParameterType
-from rcl_interfaces.msg import ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.serialization import deserialize_message
@@ -31,6 +27,9 @@ from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.episode import stamp_ns
 from cyl_arm_ga.episode import states_problem
+from cyl_arm_ga.episode_parameters import controller_parameters
+from cyl_arm_ga.episode_parameters import parameter
+from cyl_arm_ga.episode_parameters import sim_values
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import REASON_KEY
@@ -46,20 +45,16 @@ from cyl_arm_sim.interface import TIME_KEY
 from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import READY
 from cyl_arm_smc.laws import ControllerConfig
-from cyl_arm_smc.laws import GENE_NAMES
-from cyl_arm_smc.reference import Sine
 
 
 # Deep reader history: the optimizer must not lose states even if it lags the loop.
 RECORD_QOS = RECORDER_QOS
-SINE_FIELDS = ('amplitude', 'frequency', 'phase', 'offset')
 # s: a call still unanswered after this is sent again. A call or its answer can be lost (one
 # CI run: a worker's smc never answered a parameter call, after many). Setting the same values
 # twice is harmless, and only an answer to this episode's call moves the episode on; a reset
 # is sent again only while its episode is not announced, and should both resets happen, the
 # second one's initial state starts the recording over.
 RESEND_AFTER = 2.0
-NOMINAL_FIELDS = ('m1', 'm2', 'm3', 'I1', 'g')
 
 
 class WorkerFailure(Exception):
@@ -72,81 +67,6 @@ def decode_states(samples):
     stamps = np.array([stamp_ns(raw) for _, raw in samples], dtype=np.int64)
     return stamps, *(np.array([getattr(m, name) for m in messages], dtype=float).reshape(-1, 3)
                      for name in ('position', 'effort'))
-
-
-def _parameter(name, value):
-    if isinstance(value, (list, tuple)):
-        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                           double_array_value=[float(x) for x in value])
-    elif isinstance(value, int) and not isinstance(value, bool):
-        v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-    elif isinstance(value, bool):
-        v = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-    elif isinstance(value, str):
-        v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    else:
-        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
-    return Parameter(name=name, value=v)
-
-
-def _zero_for_none(limits):
-    """Limits as the nodes' parameters spell them: 0 for none (inf)."""
-    return [v if math.isfinite(v) else 0.0 for v in limits]
-
-
-def smc_values(spec, publish_diagnostics=False, gains=True):
-    """The smc parameters of an EpisodeSpec: the controller (without its gains, law and
-    scales when `gains` is false: the smc keeps its own), the reference and the nominal
-    model. The smc follows sine references only (its reference.* parameters)."""
-    if not all(isinstance(joint, Sine) for joint in spec.reference):
-        raise ValueError('the smc node follows sine references only (reference.amplitude, '
-                         f'.frequency, .phase, .offset), got {spec.reference}')
-    config = spec.controller
-    values = dict(zip(GENE_NAMES, config.genes)) if gains else {}
-    if gains:
-        values.update({'law': config.law, 'boundary_layer': config.boundary_layer,
-                       'fuzzy.phi_s': config.phi_s, 'fuzzy.phi_r': config.phi_r})
-    values['torque_limit'] = _zero_for_none(config.torque_limit)
-    for name in SINE_FIELDS:
-        values[f'reference.{name}'] = [getattr(joint, name) for joint in spec.reference]
-    values.update({f'nominal.{name}': getattr(spec.nominal, name) for name in NOMINAL_FIELDS})
-    values['nominal.model'] = spec.nominal.model
-    values['publish_diagnostics'] = publish_diagnostics
-    return values
-
-
-def controller_parameters(spec, publish_diagnostics=False, gains=True):
-    """smc_values as the Parameters of one atomic call."""
-    return [_parameter(name, value)
-            for name, value in smc_values(spec, publish_diagnostics, gains).items()]
-
-
-def sim_values(spec):
-    """The sim parameters of an EpisodeSpec: the plant, the scenario's sampling, length,
-    initial state and disturbance, and its actuator (delay, limits). The sim takes one
-    disturbance."""
-    scenario, plant = spec.scenario, spec.plant
-    if len(scenario.disturbances) > 1:
-        raise ValueError(f'{scenario.name}: the sim node takes one disturbance, the scenario '
-                         f'has {len(scenario.disturbances)}')
-    disturbance = dict(scenario.disturbances[0]) if scenario.disturbances else {}
-    values = {'model': plant.model, 'm1': plant.m1, 'm2': plant.m2, 'm3': plant.m3,
-              'I1': plant.I1, 'g': plant.g, 'friction': list(plant.friction),
-              'plant_seed': -1, 'control_period': scenario.control_period,
-              'substeps': int(scenario.substeps), 'duration': scenario.duration,
-              'initial_state': list(scenario.initial_state),
-              'actuation_delay': int(scenario.actuation_delay),
-              'actuator_limit': _zero_for_none(scenario.actuator_limit),
-              'disturbance.shape': disturbance.get('shape', 'none'),
-              'disturbance.joint': int(disturbance.get('joint', 3))}
-    for name in ('magnitude', 'start', 'duration', 'frequency'):
-        values[f'disturbance.{name}'] = float(disturbance.get(name, 0.0))
-    return values
-
-
-def sim_parameters(spec):
-    """sim_values as the Parameters of one atomic call."""
-    return [_parameter(name, value) for name, value in sim_values(spec).items()]
 
 
 class RosEpisodeRunner:
@@ -235,7 +155,7 @@ class RosEpisodeRunner:
         self.phase = 'plant'
         self._sending = values
         request = SetParametersAtomically.Request(
-            parameters=[_parameter(k, v) for k, v in changed.items()])
+            parameters=[parameter(k, v) for k, v in changed.items()])
         self._call_service(self.sim_parameter_client, request, self._plant_done)
 
     def _call_service(self, client, request, answered):
