@@ -9,7 +9,10 @@ Baselines, measured in the same run:
 - the default optimizer run: the pure compute of its evaluations on the twin (evaluations ×
   the twin's cost per episode at population 20, figure 2, all threads);
 - an `evaluation:=ros` generation with 1 worker: its steps × the ping-pong round trip of
-  figure 3 (the transport-bound ideal); with 2 workers: the 1-worker generation;
+  figure 3 (the transport-bound ideal); with 2 workers: the 1-worker generation, as the
+  command's wall time and as the generation's own time (the optimizer's `search_s` in
+  result.json: the workers' start-up, four processes on two cores with 2 workers, is not
+  part of a generation; target <= 0.6, issue 18);
 - `compare --quick`: the bare rclpy process (memory) and, for its wall time, the default
   optimizer run's (both are whole commands a user runs).
 """
@@ -168,6 +171,12 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
         rows.append(_row(f'{name}, workers:=2', ros[2], 'the same generation, workers:=1',
                          [r['wall_s'] for r in ros[1]], bare_mib, scenario=scenario,
                          evaluations=[r['result']['evaluations'] for r in ros[2]]))
+        search = {w: [r['result']['timing']['search_s'] for r in ros[w]] for w in (1, 2)}
+        rows.append(stats.figure(
+            f'{name}: the generation alone (search_s), workers:=2', 's', search[2],
+            'the same, workers:=1', search[1], target=0.6, scenario=scenario,
+            workers_ready_s={w: [r['result']['timing']['workers_ready_s'] for r in ros[w]]
+                             for w in (1, 2)}))
         if quick:
             rows.append({'name': 'compare --quick', 'skipped': 'not in bench --quick'})
             return rows

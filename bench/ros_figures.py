@@ -3,8 +3,8 @@
 The lockstep step is measured as the optimizer runs it (cyl_arm_ga.ros_evaluation): a worker
 (`sim` + `smc` child processes, cyl_arm_ga.workers.Worker) and, in this process, a
 RosEpisodeRunner spun by a SingleThreadedExecutor that sets the gains, resets the sim and
-records the JointState stream. Per step = the episode's wall time / its K steps (gains and
-reset included) and, as a detail, the loop alone (first to last recorded state).
+takes the episode's states (sim/episode_states). Per step = the episode's wall time / its K
+steps (gains and reset included).
 
 The baseline is bench/pingpong.py: two more child processes exchanging the step's two
 messages (JointState out, Float64MultiArray back), one round trip per step, once on each
@@ -105,13 +105,11 @@ class Lockstep:
         self.twin_ise = Twin(self.scenario).episode(genes).metrics['ise']
 
     def episode(self):
-        """(µs per step with gains and reset, µs per step of the loop alone)."""
+        """µs per step, gains and reset included."""
         episode = self.runner.run(self.config, self.executor)
         if episode.diverged or episode.metrics['ise'] != self.twin_ise:
             raise RuntimeError(f'lockstep episode differs from the twin: {episode.metrics}')
-        steps = self.scenario.steps
-        loop_ns = episode.samples[-1][0] - episode.samples[0][0]
-        return episode.wall_time_s / steps * 1e6, loop_ns / 1e3 / steps
+        return episode.wall_time_s / self.scenario.steps * 1e6
 
     def close(self):
         self.runner.close()
@@ -137,14 +135,12 @@ def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
                 baseline.round()
         ping = {ex: [] for ex in baselines}
         wall = {ex: [] for ex in sessions}
-        loop = {ex: [] for ex in sessions}
         for _ in range(repeats):
             for ex, baseline in baselines.items():
                 ping[ex].append(baseline.round())
             for ex, session in sessions.items():
-                w, lp = session.episode()
+                w = session.episode()
                 wall[ex].append(w)
-                loop[ex].append(lp)
     finally:
         for session in sessions.values():
             session.close()
@@ -156,8 +152,7 @@ def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
         rows.append(stats.figure(
             f'ROS lockstep step ({scenario}, nodes: {ex} executor)', 'us/step', wall[ex],
             'fastest ping-pong round trip (JointState / Float64MultiArray)', fastest,
-            target=1.3, loop_only=stats.summary(loop[ex]),
-            loop_only_ratio=stats.summary([a / b for a, b in zip(loop[ex], fastest)]),
+            target=1.3,
             driver='RosEpisodeRunner on a SingleThreadedExecutor (as ros_evaluation)',
             node_executor=ex))
     for ex in baselines:

@@ -87,8 +87,9 @@ class Episode:
 
     `metrics` are SPEC 3's over the samples before a divergence; `steps` is the number of
     control samples analysed (K when the episode ran to its end). The twin fills `traces`
-    (steps, 5, 3) = per step [applied τ, s, e, q_d, q]; an episode over ROS fills `samples`
-    [(receive time ns, raw JointState CDR)] and `wall_time_s`."""
+    (steps, 5, 3) = per step [applied τ, s, e, q_d, q]; an episode over ROS fills `states`
+    (the sim's sim/episode_states rows: stamp ns, q, q̇, τ), `start_time_ns` (wall clock,
+    when its reset was sent) and `wall_time_s`."""
 
     metrics: dict
     diverged: bool
@@ -97,7 +98,8 @@ class Episode:
     steps: int
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     traces: np.ndarray | None = None
-    samples: list = field(default_factory=list)
+    states: np.ndarray | None = None
+    start_time_ns: int | None = None
     wall_time_s: float | None = None
 
     @property

@@ -237,7 +237,7 @@ class OptimizationRun:
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
         config = spec.controller
         self.episodes_recorded += 1
-        start_ns = episode.samples[0][0] if episode.samples else time.time_ns()
+        start_ns = episode.start_time_ns or time.time_ns()
         marker = String(data=dumps({
             'episode': self.episodes_recorded, 'generation': self.ga.generation + 1,
             'worker': namespace, 'gains': genes_dict(config.genes), 'law': config.law,

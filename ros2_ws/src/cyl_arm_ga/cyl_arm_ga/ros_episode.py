@@ -1,15 +1,17 @@
-"""Episodes over ROS: send a worker everything an episode depends on, reset its sim, record
-the lockstep loop.
+"""Episodes over ROS: send a worker everything an episode depends on, reset its sim, take
+the episode's states when it ends.
 
 The worker's `sim` and `smc` run the loop by themselves; this side sends the EpisodeSpec
 (cyl_arm_ga.episode) with one atomic parameter call to the smc (gains, law, boundary layer,
 fuzzy scales, torque limit, reference, nominal model) and, for what differs from what the sim
 last accepted, one to the sim (plant, sampling, length, initial state, disturbance, actuation
 delay and actuator limits), so that the loop runs exactly what the twin runs; then it calls
-`sim/reset` and records the `joint_states` stream (raw CDR bytes, as they arrived, so that
-they can also go into a bag untouched). The episode's number is the one `sim/status`
-announces after the reset. The Episode is then computed from the recorded stream by
-episode.episode_from_states, as a bag's episodes are.
+`sim/reset` and takes the episode's states from `sim/episode_states`, the one message the
+sim publishes when the episode ends (this side reads no `joint_states`: a second reader of
+every state slows the loop down). The episode's number is the one `sim/status` announces
+after the reset; the statuses the sim publishes while it runs show it advancing. The
+Episode is then computed from the states by episode.episode_from_states, as a bag's
+episodes are.
 """
 
 import time
@@ -17,23 +19,22 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from rcl_interfaces.srv import SetParametersAtomically
-import rclpy
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from cyl_arm_ga.episode import episode_from_states
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.episode import stamp_ns
 from cyl_arm_ga.episode import states_problem
 from cyl_arm_ga.episode_parameters import controller_parameters
 from cyl_arm_ga.episode_parameters import parameter
 from cyl_arm_ga.episode_parameters import sim_values
 from cyl_arm_sim.interface import EPISODE_KEY
-from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import episode_of_states
+from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
+from cyl_arm_sim.interface import EPISODE_STATES_QOS
 from cyl_arm_sim.interface import REASON_KEY
-from cyl_arm_sim.interface import RECORDER_QOS
+from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
@@ -43,12 +44,11 @@ from cyl_arm_sim.interface import STATUS_READER_QOS
 from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.interface import TIME_KEY
 from cyl_arm_sim.simulator import DIVERGED
+from cyl_arm_sim.simulator import DONE
 from cyl_arm_sim.simulator import READY
 from cyl_arm_smc.laws import ControllerConfig
 
 
-# Deep reader history: the optimizer must not lose states even if it lags the loop.
-RECORD_QOS = RECORDER_QOS
 # s: a call still unanswered after this is sent again. A call or its answer can be lost (one
 # CI run: a worker's smc never answered a parameter call, after many). Setting the same values
 # twice is harmless, and only an answer to this episode's call moves the episode on; a reset
@@ -61,12 +61,11 @@ class WorkerFailure(Exception):
     """The worker did not complete the episode (dead, hung, or lost samples)."""
 
 
-def decode_states(samples):
-    """(stamps ns (n,), positions (n, 3), efforts (n, 3)) of [(time, raw JointState)]."""
-    messages = [deserialize_message(raw, JointState) for _, raw in samples]
-    stamps = np.array([stamp_ns(raw) for _, raw in samples], dtype=np.int64)
-    return stamps, *(np.array([getattr(m, name) for m in messages], dtype=float).reshape(-1, 3)
-                     for name in ('position', 'effort'))
+def decode_states(message):
+    """(stamps ns (n,), positions (n, 3), efforts (n, 3), the rows (n, 10)) of a
+    sim/episode_states message."""
+    rows = np.array(message.data, dtype=float).reshape(-1, len(EPISODE_STATE_COLUMNS))
+    return rows[:, 0].astype(np.int64), rows[:, 1:4], rows[:, 7:10], rows
 
 
 class RosEpisodeRunner:
@@ -92,13 +91,10 @@ class RosEpisodeRunner:
             SetParametersAtomically, f'{ns}/{SIM_NODE}/set_parameters_atomically')
         self._sim_values = {}  # what the sim last accepted from this runner
         self.reset_client = node.create_client(Trigger, f'{ns}/{SIM_RESET}')
-        # The states are taken straight from the subscription (see _drain), on a node of
-        # their own that no executor spins: no executor round per message in this process.
-        self._take_node = rclpy.create_node(
-            f'_episode_recorder_{abs(hash((ns, id(self))))}', context=node.context,
-            start_parameter_services=False, enable_rosout=False)
-        self.state_subscription = self._take_node.create_subscription(
-            JointState, f'{ns}/{JOINT_STATES}', lambda _: None, RECORD_QOS, raw=True)
+        self.states_subscription = node.create_subscription(
+            Float64MultiArray, f'{ns}/{SIM_EPISODE_STATES}', self._states_callback,
+            EPISODE_STATES_QOS)
+        self._states = (-1, None)  # (episode, message) of the newest sim/episode_states
         self.status_subscription = node.create_subscription(
             DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
         self._statuses = {}    # episode number -> its latest sim/status values
@@ -110,19 +106,19 @@ class RosEpisodeRunner:
 
     def _idle(self):
         self.phase = 'idle'
-        self._samples = []
-        self._collecting = False
         self._episode = None
+        self._reset_sent_ns = None
+        self._seen_step = None
         self._reset_answered = False
         self._error = None
         self._last_progress = time.monotonic()
 
     def close(self):
         self.node.destroy_subscription(self.status_subscription)
+        self.node.destroy_subscription(self.states_subscription)
         self.node.destroy_client(self.parameter_client)
         self.node.destroy_client(self.sim_parameter_client)
         self.node.destroy_client(self.reset_client)
-        self._take_node.destroy_node()
 
     def services_ready(self):
         return all(client.service_is_ready() for client in (
@@ -206,7 +202,7 @@ class RosEpisodeRunner:
 
     def _request_reset(self):
         self.phase = 'reset'
-        self._collecting = True
+        self._reset_sent_ns = time.time_ns()
         self._before_reset = self._announced  # the reset announces a newer episode
         self._progress()
         self._call_service(self.reset_client, Trigger.Request(), self._reset_done)
@@ -230,27 +226,12 @@ class RosEpisodeRunner:
             self.phase = 'running'
             self._check_finished()
 
-    def _drain(self):
-        """Take every state that arrived (raw CDR bytes), without an executor."""
-        handle = self.state_subscription.handle
-        new_states = 0
-        with handle:
-            while True:
-                message = handle.take_message(JointState, True)
-                if message is None:
-                    break
-                if not self._collecting:
-                    continue
-                raw, info = message
-                stamp = stamp_ns(raw)
-                if self._samples and stamp == stamp_ns(self._samples[-1][1]):
-                    continue  # the sim published a state again: its command is overdue
-                if stamp == 0:
-                    self._samples = []  # the reset's initial state starts the episode
-                self._samples.append((info.get('received_timestamp') or time.time_ns(), raw))
-                new_states += 1
-        if new_states:  # a repeated state is no progress: a hung smc is still detected
+    def _states_callback(self, msg):
+        episode = episode_of_states(msg)
+        if episode is not None and episode >= self._states[0]:
+            self._states = (episode, msg)
             self._progress()
+            self._check_finished()
 
     def _status_callback(self, msg):
         values = {kv.key: kv.value for kv in msg.values}
@@ -259,7 +240,10 @@ class RosEpisodeRunner:
         # A reset publishes the status of its new episode at step 0: that is its number.
         if values.get(STEP_KEY) == '0' and values.get(STATUS_KEY) == READY:
             self._announced = max(self._announced, episode)
-        self._progress()
+        seen = (episode, values.get(STEP_KEY), values.get(STATUS_KEY))
+        if seen != self._seen_step:  # the sim repeats a stalled episode's status
+            self._seen_step = seen
+            self._progress()
         self._check_running()
         if self.phase == 'running':
             self._episode = self._announced
@@ -269,34 +253,28 @@ class RosEpisodeRunner:
         self._last_progress = time.monotonic()
 
     def _check_finished(self):
+        """Finished once the episode's states and its final status are both in (two
+        topics: either can come first)."""
         if self.phase != 'running':
             return
-        self._drain()
         status = self._statuses.get(self._episode, {})
-        if (len(self._samples) > self.spec.scenario.steps
-                or status.get(STATUS_KEY) == DIVERGED):
-            self._collecting = False
+        if self._states[0] == self._episode and status.get(STATUS_KEY) in (DONE, DIVERGED):
             self.phase = 'finished'
 
     def _fail(self, error):
-        self._collecting = False
         self._error = error
         self.phase = 'failed'
 
     def poll(self):
-        """Take the states that arrived; mark the episode finished when they are all in, or
-        failed when the worker made no progress for stall_timeout."""
-        if self.phase == 'running':
-            self._check_finished()
-        elif self.phase == 'reset':
-            self._drain()
+        """Mark the episode failed when the worker made no progress for stall_timeout (the
+        callbacks mark it finished); resend an overdue call."""
         self._resend_overdue_call()
         if self.phase in ('plant', 'parameters', 'reset', 'running'):
             if time.monotonic() - self._last_progress > self.stall_timeout:
                 self._fail(WorkerFailure(
                     f'{self.namespace}: no progress for {self.stall_timeout:g} s in phase '
-                    f'{self.phase} ({len(self._samples)} of {self.spec.scenario.steps + 1} '
-                    f'states; calls resent by this runner: {self.resent_calls})'))
+                    f'{self.phase} (at step {self._step()} of {self.spec.scenario.steps}; '
+                    f'calls resent by this runner: {self.resent_calls})'))
         return self.phase in ('finished', 'failed')
 
     def result(self):
@@ -305,14 +283,17 @@ class RosEpisodeRunner:
             raise self._error
         status = self._statuses.get(self._episode, {})
         diverged = status.get(STATUS_KEY) == DIVERGED
-        stamps, positions, efforts = decode_states(self._samples)
+        stamps, positions, efforts, rows = decode_states(self._states[1])
         problem = states_problem(self.spec, stamps, diverged)
         if problem:
             raise WorkerFailure(f'{self.namespace}: {problem}')
         return episode_from_states(
             self.spec, stamps, positions, efforts, diverged, status.get(REASON_KEY, ''),
-            float(status.get(TIME_KEY, 'nan')), samples=self._samples,
-            wall_time_s=time.perf_counter() - self._started)
+            float(status.get(TIME_KEY, 'nan')), states=rows,
+            start_time_ns=self._reset_sent_ns, wall_time_s=time.perf_counter() - self._started)
+
+    def _step(self):
+        return self._statuses.get(self._episode, {}).get(STEP_KEY, 0)
 
     def run(self, spec, executor, publish_diagnostics=False, plant=None):
         """One episode, spinning `executor` until it is done (single worker use)."""

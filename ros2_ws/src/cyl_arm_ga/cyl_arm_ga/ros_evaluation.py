@@ -52,12 +52,12 @@ class WorkerPool:
 
     def _connected(self, namespace):
         """The worker's loop is wired: the smc publishes commands the sim subscribes to, and
-        it subscribes to the sim's states (besides this side's recorder)."""
+        it subscribes to the sim's states."""
         node, ns = self.node, namespace.rstrip('/')
         return (node.count_publishers(f'{ns}/{COMMANDS}') >= 1
                 and node.count_subscribers(f'{ns}/{COMMANDS}') >= 1
                 and node.count_publishers(f'{ns}/{JOINT_STATES}') >= 1
-                and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 2)
+                and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 1)
 
     def wait_ready(self, timeout=WORKER_START_TIMEOUT):
         deadline = time.monotonic() + timeout

@@ -17,7 +17,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -179,10 +178,10 @@ def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin
         node.destroy_node()
     assert episode.diverged and episode.reason == 'singular_inertia'
     assert episode.diverged_at == twin.diverged_at and episode.steps == twin.steps
-    states = [deserialize_message(raw, JointState) for _, raw in episode.samples]
+    states = episode.states  # rows: stamp, q, q̇, τ (sim/episode_states)
     assert len(states) == twin.steps + 1  # the state the failing period started from is last
-    assert_bitwise_equal([m.position for m in states[:-1]], twin.traces[:, 4])
-    assert_bitwise_equal([m.effort for m in states[1:]], twin.traces[:, 0])
+    assert_bitwise_equal(states[:-1, 1:4], twin.traces[:, 4])
+    assert_bitwise_equal(states[1:, 7:10], twin.traces[:, 0])
 
 
 

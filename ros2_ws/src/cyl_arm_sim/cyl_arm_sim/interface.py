@@ -34,6 +34,7 @@ JOINT_STATES = 'joint_states'                  # sensor_msgs/JointState, sim -> 
 COMMANDS = 'effort_controller/commands'        # std_msgs/Float64MultiArray, smc -> sim
 SIM_STATUS = 'sim/status'                      # diagnostic_msgs/DiagnosticStatus
 SIM_RESET = 'sim/reset'                        # std_srvs/Trigger
+SIM_EPISODE_STATES = 'sim/episode_states'      # std_msgs/Float64MultiArray, see below
 SMC_REFERENCE = 'smc/reference'                # sensor_msgs/JointState, the smc's diagnostics
 SMC_TRACKING_ERROR = 'smc/tracking_error'
 SMC_SLIDING_SURFACE = 'smc/sliding_surface'
@@ -58,6 +59,31 @@ COMMAND_LABEL_PREFIX = ','.join(JOINT_NAMES) + '@'
 def command_label(stamp_ns):
     """The layout label of the command that answers the state stamped `stamp_ns`."""
     return f'{COMMAND_LABEL_PREFIX}{stamp_ns}'
+
+
+# sim/episode_states: a lockstep episode's states in one message when the episode ends (done
+# or diverged), so that who wants the whole episode need not read joint_states at every
+# step (a second reader of every state costs the loop about 12 %, bench/README.md). One row
+# per state, in order: the stamp in ns (a float64 holds it exactly below 2^53 ns) and what
+# the state's JointState carried. dim[0]'s label names the episode (`episode <n>`, the
+# number sim/status reports); a reader that joins late gets the last episode.
+EPISODE_STATE_COLUMNS = ('stamp_ns', *JOINT_NAMES,
+                         *(f'{name}_velocity' for name in JOINT_NAMES),
+                         *(f'{name}_effort' for name in JOINT_NAMES))
+EPISODE_LABEL_PREFIX = 'episode '
+
+
+def episode_states_label(episode):
+    return f'{EPISODE_LABEL_PREFIX}{episode}'
+
+
+def episode_of_states(message):
+    """The episode number a sim/episode_states message carries (None if it names none)."""
+    if message.layout.dim:
+        label = message.layout.dim[0].label
+        if label.startswith(EPISODE_LABEL_PREFIX) and label[len(EPISODE_LABEL_PREFIX):].isdigit():
+            return int(label[len(EPISODE_LABEL_PREFIX):])
+    return None
 
 
 def answered_stamp(command):
@@ -90,5 +116,8 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SMC_COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # A reader of every status of an episode (the ROS episode, the realtime loop).
 STATUS_READER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# sim/episode_states: the last episode reaches a reader that joins late.
+EPISODE_STATES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # A recorder of an episode's streams: deep enough that a slow reader loses nothing.
 RECORDER_QOS = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)

@@ -11,7 +11,8 @@ Modes: `lockstep` — each command advances exactly one control period, then the
 published (`joint_states` is transient local with a history of 1000 states, so a controller
 that starts late still receives the current state and a slow recorder loses none; a state
 whose command is 0.5 s overdue is published again, the same message, to a controller that
-labels its commands);
+labels its commands); `sim/status` every 0.5 s while an episode runs, and the episode's
+states in one message on `sim/episode_states` when it ends;
 `realtime` — a wall-clock timer advances the plant with the latest command held
 (`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
 a history of 0.1 s at 1 kHz). Names, QoS and status keys: cyl_arm_sim.interface.
@@ -32,16 +33,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from cyl_arm_sim.episode_states import EpisodeStates
 from cyl_arm_sim.integrator import disturbance_row
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.interface import answered_stamp
 from cyl_arm_sim.interface import COMMAND_QOS
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import EPISODE_KEY
+from cyl_arm_sim.interface import EPISODE_STATES_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import MODE_KEY
 from cyl_arm_sim.interface import REASON_KEY
+from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
@@ -71,6 +75,9 @@ MIN_TIMER_PERIOD = 1e-3
 # to a controller that does not say which state it answers (no stamp label): it could answer
 # a repeat too, and its second answer would be taken for the next state's.
 LOCKSTEP_RESEND_AFTER = 0.5  # s
+# Lockstep: sim/status is published this often while an episode runs, so that a reader of
+# the episode's end (sim/episode_states) sees it advance, or not.
+LOCKSTEP_STATUS_EVERY = 0.5  # s
 
 
 
@@ -99,6 +106,10 @@ class SimNode(Node):
         self._state_publisher_for_mode()
         self.status_publisher = self.create_publisher(DiagnosticStatus, SIM_STATUS,
                                                        STATUS_QOS)
+        self.episode_states_publisher = self.create_publisher(
+            Float64MultiArray, SIM_EPISODE_STATES, EPISODE_STATES_QOS)
+        self._episode_states = EpisodeStates()  # lockstep: for sim/episode_states
+        self._status_at = 0.0
         self.clock_publisher = None
         if self.get_parameter('publish_clock').value:
             self.clock_publisher = self.create_publisher(Clock, '/clock', 10)
@@ -294,6 +305,7 @@ class SimNode(Node):
         self.publish_state()
         if status == DONE:
             self.publish_status()
+            self.publish_episode_states()
 
     def realtime_callback(self):
         due = int((time.monotonic() - self._wall_start) / self.sim.config.dt)
@@ -304,11 +316,16 @@ class SimNode(Node):
             self.publish_state()
 
     def resend_callback(self):
-        """Lockstep: publish the state that waits for its command again once it is overdue."""
-        if (self.mode == 'lockstep' and self.sim.advancing and self._published_at is not None
-                and self._controller_labels is not False
-                and time.monotonic() - self._published_at >= LOCKSTEP_RESEND_AFTER):
+        """Lockstep: publish the state that waits for its command again once it is overdue,
+        and the status of a running episode every LOCKSTEP_STATUS_EVERY."""
+        if self.mode != 'lockstep' or not self.sim.advancing:
+            return
+        now = time.monotonic()
+        if (self._published_at is not None and self._controller_labels is not False
+                and now - self._published_at >= LOCKSTEP_RESEND_AFTER):
             self.publish_state()
+        if now - self._status_at >= LOCKSTEP_STATUS_EVERY:
+            self.publish_status()
 
     def reset_callback(self, request, response):
         self.sim.reset()
@@ -331,10 +348,19 @@ class SimNode(Node):
         msg.effort = [float(v) for v in self.sim.tau]
         self.state_publisher.publish(msg)
         self._published_at = time.monotonic()
+        if self.mode == 'lockstep' and self.sim.config.steps:  # not an endless episode
+            self._episode_states.keep(stamp_ns, msg)
         if self.clock_publisher is not None:
             self.clock_publisher.publish(Clock(clock=msg.header.stamp))
 
+    def publish_episode_states(self):
+        """Lockstep: the episode's states, one message (interface.py), at its end."""
+        if self.mode == 'lockstep' and self._episode_states:
+            self.episode_states_publisher.publish(
+                self._episode_states.message(self.sim.episode))
+
     def publish_status(self):
+        self._status_at = time.monotonic()
         sim = self.sim
         level = {DIVERGED: DiagnosticStatus.ERROR}.get(sim.status, DiagnosticStatus.OK)
         message = sim.status
@@ -352,6 +378,7 @@ class SimNode(Node):
             f'episode diverged ({self.sim.reason}) at t = {self.sim.t:g} s; '
             f'waiting for a reset on {self.reset_service.srv_name}')
         self.publish_status()
+        self.publish_episode_states()
 
     def _warn_throttled(self, text):
         now = time.monotonic()

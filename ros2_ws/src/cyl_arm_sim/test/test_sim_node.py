@@ -6,7 +6,9 @@ Simulator's episode to the last bit (with and without a disturbance, and with th
 actuation delay, actuator limits and a plant of a set of 1khz_deploy); a late subscriber gets
 the initial state; realtime keeps its rate; sim/reset restores the initial state and t = 0;
 refused parameters leave the running values unchanged; refused commands do not move the
-plant; a divergence stops the episode (state_bound); invalid start arguments exit non-zero.
+plant; a divergence stops the episode (state_bound); a lockstep episode's states come once
+more, whole, on sim/episode_states when it ends (done or diverged), and sim/status is
+repeated while it waits; invalid start arguments exit non-zero.
 """
 
 import math
@@ -54,6 +56,10 @@ STATE_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE,
 STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+EPISODE_STATES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+EPISODE_COLUMNS = ('stamp_ns,theta1,q2,q3,theta1_velocity,q2_velocity,q3_velocity,'
+                   'theta1_effort,q2_effort,q3_effort')
 JOINT_NAMES = ['theta1', 'q2', 'q3']
 SIM_PARAMETERS = [
     'model', 'm1', 'm2', 'm3', 'I1', 'g', 'friction', 'control_period', 'substeps', 'duration',
@@ -141,6 +147,10 @@ class Probe:
             Float64MultiArray, 'effort_controller/commands', COMMAND_QOS)
         self.status_subscription = self.node.create_subscription(
             DiagnosticStatus, 'sim/status', self.statuses.append, STATUS_QOS)
+        self.episode_states = []  # sim/episode_states messages
+        self.episode_states_subscription = self.node.create_subscription(
+            Float64MultiArray, 'sim/episode_states', self.episode_states.append,
+            EPISODE_STATES_QOS)
         self.reset_client = self.node.create_client(Trigger, 'sim/reset')
         self.parameters = AsyncParameterClient(self.node, 'sim')
         self.executor = SingleThreadedExecutor(context=context)
@@ -202,6 +212,20 @@ class Probe:
                                           self.states[max(count - 1, 0):]),
                               REPLY_TIMEOUT), 'no state after the reset'
         return response
+
+    def whole_episode(self, wait_until):
+        """(stamps, values (n, 9)) of the sim/episode_states message of the episode that
+        sim/status reports last."""
+        label = f'episode {self.status()["episode"]}'
+
+        def message():
+            found = [m for m in self.episode_states if m.layout.dim[0].label == label]
+            return found[-1] if found else None
+        assert wait_until(message, REPLY_TIMEOUT), f'no sim/episode_states of {label}'
+        rows_dim, columns_dim = message().layout.dim
+        assert columns_dim.label == EPISODE_COLUMNS and columns_dim.size == 10
+        table = np.array(message().data).reshape(rows_dim.size, 10)
+        return table[:, 0].astype(np.int64), table[:, 1:]
 
     def get(self, wait_until, names=SIM_PARAMETERS):
         values = self.call(self.parameters.get_parameters(names), wait_until).values
@@ -312,6 +336,9 @@ def run_episode_like_the_core(probe, wait_until, scenario, duration, disturbance
     assert_bitwise_equal(values, expected)
     # effort of state k + 1 is the command applied over period k
     assert_bitwise_equal(values[1:, 6:], commands)
+    whole_stamps, whole_values = probe.whole_episode(wait_until)
+    np.testing.assert_array_equal(whole_stamps, stamps)
+    assert_bitwise_equal(whole_values, values)
     return values
 
 
@@ -566,9 +593,15 @@ def test_a_lockstep_state_whose_command_is_overdue_is_published_again(
     for for ever), without advancing. Once a command without a stamp label came, it stops:
     such a controller could answer a repeat too, and that answer would drive the next state."""
     lockstep(processes, probe, tmp_path, wait_until, 'scenario:=1khz')
+    statuses = len(probe.statuses)
     assert wait_until(lambda: probe.resends >= 2, REPLY_TIMEOUT), \
         'the state waiting for its command was not published again'
     assert len(probe.states) == 1 and probe.status()['step'] == '0'
+    # sim/status is repeated too (every LOCKSTEP_STATUS_EVERY): the episode, not advancing
+    assert wait_until(lambda: len(probe.statuses) >= statuses + 2, REPLY_TIMEOUT), \
+        'sim/status was not published again while the episode waited'
+    assert all({kv.key: kv.value for kv in m.values}['step'] == '0'
+               for m in probe.statuses[statuses:])
     one_step_is_the_cores(probe, wait_until)  # an unlabelled command: one step
     resends = probe.resends
     time.sleep(QUIET + 1.0)  # more than two resend periods
@@ -588,6 +621,11 @@ def test_divergence_stops_the_episode_with_state_bound_until_a_reset(episode, wa
     assert probe.statuses[-1].level == DiagnosticStatus.ERROR
     assert 'state_bound' in probe.statuses[-1].message
     assert wait_until(lambda: 'diverged (state_bound)' in probe.log(), REPLY_TIMEOUT)
+    # the episode's states up to the one the failing period started from, whole
+    whole_stamps, whole_values = probe.whole_episode(wait_until)
+    stamps, values = rows(probe.states)
+    np.testing.assert_array_equal(whole_stamps, stamps)
+    assert_bitwise_equal(whole_values, values)
 
     probe.respond = None
     for k in range(3):  # it no longer advances, whatever it is sent

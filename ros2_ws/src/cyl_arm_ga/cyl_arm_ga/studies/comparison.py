@@ -135,7 +135,7 @@ class ComparisonRun:
         elif not episode.diverged:
             difference = max(relative_difference(episode.metrics[m], twin.metrics[m])
                              for m in METRICS)
-        start_ns = episode.samples[0][0] if episode.samples else time.time_ns()
+        start_ns = episode.start_time_ns or time.time_ns()
         marker = {
             'episode': self.episodes, 'controller': controller.name,
             'gains_source': controller.source, 'scenario': scenario.name,
