@@ -63,7 +63,7 @@ def command_label(stamp_ns):
 
 # sim/episode_states: a lockstep episode's states in one message when the episode ends (done
 # or diverged), so that who wants the whole episode need not read joint_states at every
-# step (a second reader of every state costs the loop about 12 %, bench/README.md). One row
+# step (a second reader of every state cost the loop 14 %, bench/README.md). One row
 # per state, in order: the stamp in ns (a float64 holds it exactly below 2^53 ns) and what
 # the state's JointState carried. dim[0]'s label names the episode (`episode <n>`, the
 # number sim/status reports); a reader that joins late gets the last episode.

@@ -103,11 +103,10 @@ class SimNode(Node):
         self.mode = self.get_parameter('mode').value
 
         self.state_publisher = None
+        self.episode_states_publisher = None
         self._state_publisher_for_mode()
         self.status_publisher = self.create_publisher(DiagnosticStatus, SIM_STATUS,
                                                        STATUS_QOS)
-        self.episode_states_publisher = self.create_publisher(
-            Float64MultiArray, SIM_EPISODE_STATES, EPISODE_STATES_QOS)
         self._episode_states = EpisodeStates()  # lockstep: for sim/episode_states
         self._status_at = 0.0
         self.clock_publisher = None
@@ -263,7 +262,15 @@ class SimNode(Node):
             self._start_mode()
 
     def _state_publisher_for_mode(self):
-        """joint_states with the QoS of the mode (interface.py): a new writer on a change."""
+        """joint_states with the QoS of the mode (interface.py): a new writer on a change;
+        sim/episode_states in lockstep only."""
+        lockstep = self.mode == 'lockstep'
+        if lockstep and self.episode_states_publisher is None:
+            self.episode_states_publisher = self.create_publisher(
+                Float64MultiArray, SIM_EPISODE_STATES, EPISODE_STATES_QOS)
+        elif not lockstep and self.episode_states_publisher is not None:
+            self.destroy_publisher(self.episode_states_publisher)
+            self.episode_states_publisher = None
         qos = STATE_QOS[self.mode]
         if self.state_publisher is not None:
             if self.state_publisher.qos_profile == qos:
