@@ -122,9 +122,11 @@ def _read_result(directory):
 
 
 def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
-            compare_timeout=900, progress=print):
+            compare_timeout=900, progress=print, generation_repeats=None):
     """The figure 5 rows. twin_episode_s: the twin's cost of one `paper` episode at
-    population 20 (figure 2); ping_pong_us: the ping-pong round trip (figure 3)."""
+    population 20 (figure 2); ping_pong_us: the ping-pong round trip (figure 3). The ros
+    generations run `generation_repeats` times each (default `repeats`), 1 and 2 workers
+    alternating."""
     work = tempfile.mkdtemp(prefix='cyl_arm_bench_e2e_')
     rows = []
     try:
@@ -158,12 +160,13 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
         scenario = '1khz_quick' if quick else '1khz'
         generation = ('evaluation:=ros', 'population_size:=20', 'max_generations:=0',
                       f'scenario:={scenario}', 'verify:=none', 'record:=none')
-        ros = {}
-        for workers in (1, 2):
-            ros[workers] = [optimizer(f'ros{workers}_{i}', *generation, f'workers:={workers}')
-                            for i in range(repeats)]
+        ros = {1: [], 2: []}
+        for i in range(generation_repeats or repeats):
+            for workers in (1, 2):
+                ros[workers].append(
+                    optimizer(f'ros{workers}_{i}', *generation, f'workers:={workers}'))
         steps = 20 * get_scenario(scenario).steps
-        ideal = [steps * ping_pong_us / 1e6] * repeats
+        ideal = [steps * ping_pong_us / 1e6] * len(ros[1])
         name = f'optimizer, one evaluation:=ros generation (20 x {scenario})'
         rows.append(_row(f'{name}, workers:=1', ros[1], 'its steps x ping-pong round trip',
                          ideal, bare_mib, scenario=scenario,

@@ -40,10 +40,11 @@ import twin_figures  # noqa: E402
 SETTINGS = {
     'full': {'episode_pairs': 41, 'throughput_repeats': 5, 'ros_episodes': 7,
              'ga_seeds': (0, 1, 2, 3, 4), 'ga_budget': 2680, 'e2e_repeats': 1,
-             'sizes': twin_figures.POPULATION_SIZES, 'pareto_seeds': (0, 1, 2),
-             'pareto_generations': 100},
+             'generation_repeats': 3, 'sizes': twin_figures.POPULATION_SIZES,
+             'pareto_seeds': (0, 1, 2), 'pareto_generations': 100},
     'quick': {'episode_pairs': 11, 'throughput_repeats': 2, 'ros_episodes': 2,
-              'ga_seeds': (0, 1), 'ga_budget': 600, 'e2e_repeats': 1, 'sizes': (1, 20, 200),
+              'ga_seeds': (0, 1), 'ga_budget': 600, 'e2e_repeats': 1, 'generation_repeats': 1,
+              'sizes': (1, 20, 200),
               'pareto_seeds': (0,), 'pareto_generations': 20},
 }
 
@@ -187,9 +188,11 @@ def main(argv=None):
         population_20 = [r for r in throughput if r['population'] == 20]
         episode_s = 1.0 / population_20[-1]['value']['median']  # all threads
         results['figures']['5_end_to_end'] = e2e_figures.measure(
-            s['e2e_repeats'], episode_s, ping_pong_us, quick=args.quick, progress=progress)
+            s['e2e_repeats'], episode_s, ping_pong_us, quick=args.quick, progress=progress,
+            generation_repeats=s['generation_repeats'])
         if s['e2e_repeats'] == 1:
-            notes.append('end-to-end figures are single runs (each costs minutes)')
+            notes.append('end-to-end figures are single runs (each costs minutes), but for the '
+                         f'ros generations ({s["generation_repeats"]} each, alternating)')
     if 'pareto' in only:
         progress('6. deployment front against pymoo NSGA2')
         results['figures']['6_pareto_front'] = pareto_figures.measure(
