@@ -53,7 +53,7 @@ from cyl_arm_smc.laws import ControllerConfig
 # CI run: a worker's smc never answered a parameter call, after many). Setting the same values
 # twice is harmless, and only an answer to this episode's call moves the episode on; a reset
 # is sent again only while its episode is not announced, and should both resets happen, the
-# second one's initial state starts the recording over.
+# second one starts the episode over (the sim's sim/episode_states start at its state 0).
 RESEND_AFTER = 2.0
 
 
