@@ -36,9 +36,10 @@ def test_evaluate_on_the_printed_model_diverges_at_the_same_time_over_ros_and_on
             assert report['diverged'] is True and report['reason'] == 'singular_inertia'
             assert 0.0 < report['diverged_at'] < 2.0
         assert {k: ros[k] for k in DIVERGENCE_KEYS} == {k: twin[k] for k in DIVERGENCE_KEYS}
-    # the same presets on the default model run the whole episode
-    assert evaluate('--scenario', '1khz_quick', '--preset', 'conventional_smc')['diverged'] \
-        is False
+    # the same presets on the default model run the whole episode, timed per step too
+    report = evaluate('--scenario', '1khz_quick', '--preset', 'conventional_smc')
+    assert report['diverged'] is False and report['steps'] == 250
+    assert report['step_us'] == report['wall_time_s'] / 250 * 1e6 > 0
 
 
 def optimizer(output_dir, namespace, *parameters):

@@ -6,7 +6,9 @@
     evaluate --scenario 1khz_deploy --preset fuzzy_smc --plants 2:30
     evaluate --model paper --preset table2         the printed model (SPEC 1.2): diverges
 
-`--repeat N` runs the episode N times and reports the median compute time as wall_time_s.
+`--repeat N` runs the episode N times and reports the median compute time as wall_time_s,
+and per control step as step_us (over ROS: the lockstep step, gains and reset included, as
+`make bench` figure 3 measures it).
 `--plants SEED:N` runs it on plants 0 … N−1 of the plant set SEED (SPEC 4.1) instead and
 reports each plant's metrics and their means over the plants that did not diverge.
 Bad arguments exit with code 2 and a message naming the problem.
@@ -204,7 +206,8 @@ def main(argv=None):
         report.update({
             **episode.metrics, 'fitness': episode.fitness, 'diverged': episode.diverged,
             'reason': episode.reason, 'diverged_at': episode.diverged_at,
-            'steps': episode.steps, 'wall_time_s': wall})
+            'steps': episode.steps, 'wall_time_s': wall,
+            'step_us': wall / max(episode.steps, 1) * 1e6})
     else:
         report.update({'plant_seed': args.plants[0], 'plants': args.plants[1],
                        **plant_report(episode, plants)})
