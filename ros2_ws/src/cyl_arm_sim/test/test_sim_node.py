@@ -603,8 +603,12 @@ def test_a_lockstep_state_whose_command_is_overdue_is_published_again(
     assert all({kv.key: kv.value for kv in m.values}['step'] == '0'
                for m in probe.statuses[statuses:])
     one_step_is_the_cores(probe, wait_until)  # an unlabelled command: one step
-    resends = probe.resends
-    time.sleep(QUIET + 1.0)  # more than two resend periods
+    resends, statuses = probe.resends, len(probe.statuses)
+    # watched by the sim's own timer, not a sleep: the timer that would resend the state
+    # publishes a status every LOCKSTEP_STATUS_EVERY (0.5 s); three of them span more than
+    # two resend periods (LOCKSTEP_RESEND_AFTER, 0.5 s) however slowly the sim runs
+    assert wait_until(lambda: len(probe.statuses) >= statuses + 3, REPLY_TIMEOUT), \
+        'sim/status was not published again after the step'
     assert (probe.resends, len(probe.states)) == (resends, 2)
 
 
