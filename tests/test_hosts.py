@@ -101,12 +101,15 @@ def hosts(processes):
         network.remove()
 
 
-def start_worker(processes, hosts, host, namespace):
-    """The worker executable on `host`, as a user starts it on another machine."""
-    command = [executable('cyl_arm_ga', 'worker'), '--ros-args', '-r', f'__ns:={namespace}',
-               '-p', 'scenario:=1khz_quick']
-    processes.start(hosts.inside(host, command), env=hosts.env(), stdin=subprocess.DEVNULL,
-                    stdout=subprocess.DEVNULL)
+def start_worker(processes, hosts, host, namespace, log_dir):
+    """The worker executable on `host`, as a user starts it on another machine; its own and
+    its nodes' output go to `log_dir`, for the failure message."""
+    log_dir.mkdir()
+    command = [executable('cyl_arm_ga', 'worker'), '--log-dir', str(log_dir), '--ros-args',
+               '-r', f'__ns:={namespace}', '-p', 'scenario:=1khz_quick']
+    with open(log_dir / 'worker.log', 'w') as stream:
+        processes.start(hosts.inside(host, command), env=hosts.env(), stdin=subprocess.DEVNULL,
+                        stdout=stream)
 
 
 def _p(parameters):
@@ -129,10 +132,15 @@ def test_a_run_over_two_worker_hosts_survives_losing_one(processes, hosts, tmp_p
     reference = json.loads((tmp_path / 'twin' / 'result.json').read_text())
 
     h1, h2 = hosts.workers
-    start_worker(processes, hosts, h1, '/h1')
-    start_worker(processes, hosts, h2, '/h2')
+    start_worker(processes, hosts, h1, '/h1', tmp_path / 'h1')
+    start_worker(processes, hosts, h2, '/h2', tmp_path / 'h2')
     output = tmp_path / 'run'
     log = tmp_path / 'optimizer.log'
+
+    def logs():
+        files = [log, *sorted((tmp_path / 'h1').iterdir()), *sorted((tmp_path / 'h2').iterdir())]
+        return '\n'.join(f'--- {path.relative_to(tmp_path)}\n{path.read_text()}'
+                          for path in files)
     with open(log, 'w') as stream:
         optimizer = processes.start(hosts.inside(hosts.optimizer, [
             executable('cyl_arm_ga', 'optimizer'), '--ros-args', '-p', f'output_dir:={output}',
@@ -140,13 +148,16 @@ def test_a_run_over_two_worker_hosts_survives_losing_one(processes, hosts, tmp_p
                              "worker_namespaces:=['/h1', '/h2']", 'stall_timeout:=3.0'])]),
             env=hosts.env(), stdin=subprocess.DEVNULL, stdout=stream)
     # The run starts once both remote workers answer; cut /h1 off during generation 1.
-    assert wait_until(lambda: checkpoint_generation(output) >= 0, RUN_TIMEOUT), log.read_text()
+    started = wait_until(lambda: checkpoint_generation(output) >= 0
+                         or optimizer.poll() is not None, RUN_TIMEOUT)
+    assert started and optimizer.poll() is None, \
+        f'no generation done within {RUN_TIMEOUT:g} s, or the optimizer ended:\n{logs()}'
     hosts.cut(h1)
-    assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
+    assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, logs()
     text = log.read_text()
-    assert 'worker /h1 failed (/h1: no progress for 3 s' in text, text
-    assert 'dropping it' in text
-    assert 'worker /h2 failed' not in text, text
+    assert 'worker /h1 failed (/h1: no progress for 3 s' in text, logs()
+    assert 'dropping it' in text, logs()
+    assert 'worker /h2 failed' not in text, logs()
     result = json.loads((output / 'result.json').read_text())
     for key in RESULT_KEYS:
         assert result[key] == reference[key], key
