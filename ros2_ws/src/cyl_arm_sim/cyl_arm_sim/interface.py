@@ -50,6 +50,11 @@ STEP_KEY = 'step'
 TIME_KEY = 'time'
 EPISODE_KEY = 'episode'
 MODE_KEY = 'mode'
+# ... and how many joint_states readers and command writers the sim is matched with: in
+# lockstep its controller is connected when both are >= 1 (the sim publishes a status when
+# they change, so that a reader of its latest status, STATUS_QOS, sees it connect).
+STATE_READERS_KEY = 'joint_states_readers'
+COMMAND_WRITERS_KEY = 'command_writers'
 
 # The command's layout label: `theta1,q2,q3@<stamp ns>`, the stamp of the state it answers
 # (ros2_control's effort controllers ignore the layout).
@@ -81,8 +86,9 @@ def episode_of_states(message):
     """The episode number a sim/episode_states message carries (None if it names none)."""
     if message.layout.dim:
         label = message.layout.dim[0].label
-        if label.startswith(EPISODE_LABEL_PREFIX) and label[len(EPISODE_LABEL_PREFIX):].isdigit():
-            return int(label[len(EPISODE_LABEL_PREFIX):])
+        number = label.removeprefix(EPISODE_LABEL_PREFIX)
+        if number != label and number.isdigit():
+            return int(number)
     return None
 
 

@@ -11,8 +11,9 @@ Modes: `lockstep` — each command advances exactly one control period, then the
 published (`joint_states` is transient local with a history of 1000 states, so a controller
 that starts late still receives the current state and a slow recorder loses none; a state
 whose command is 0.5 s overdue is published again, the same message, to a controller that
-labels its commands); `sim/status` every 0.5 s while an episode runs, and the episode's
-states in one message on `sim/episode_states` when it ends;
+labels its commands); `sim/status` every 0.5 s while an episode runs and when the controller
+connects or leaves, and the episode's states in one message on `sim/episode_states` when it
+ends;
 `realtime` — a wall-clock timer advances the plant with the latest command held
 (`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
 a history of 0.1 s at 1 kHz). Names, QoS and status keys: cyl_arm_sim.interface.
@@ -23,9 +24,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
-from rcl_interfaces.msg import FloatingPointRange
-from rcl_interfaces.msg import IntegerRange
-from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -34,10 +32,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from cyl_arm_sim.episode_states import EpisodeStates
-from cyl_arm_sim.integrator import disturbance_row
-from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.interface import answered_stamp
 from cyl_arm_sim.interface import COMMAND_QOS
+from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
@@ -50,21 +47,19 @@ from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import STATE_QOS
+from cyl_arm_sim.interface import STATE_READERS_KEY
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.interface import TIME_KEY
-from cyl_arm_sim.model import PlantParams
-from cyl_arm_sim.plant_sets import set_plant
-from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_sim.sim_parameters import config_from_values
+from cyl_arm_sim.sim_parameters import declare_sim_parameters
 from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import DONE
-from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
 from cyl_arm_sim.spin import run_node
 
 
-MODES = ('lockstep', 'realtime')
 # The fastest a Python timer usually keeps; shorter control periods are caught up per tick.
 MIN_TIMER_PERIOD = 1e-3
 # Lockstep: a state whose command has not come after this long is published again, the same
@@ -81,10 +76,6 @@ LOCKSTEP_STATUS_EVERY = 0.5  # s
 
 
 
-def _range(low, high, step=0.0):
-    return [FloatingPointRange(from_value=low, to_value=high, step=step)]
-
-
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__(SIM_NODE, **kwargs)
@@ -95,7 +86,7 @@ class SimNode(Node):
         self._published_at = None  # monotonic s of the last state published
         self._controller_labels = None  # whether its commands say what they answer (None: ?)
         self._last_warning = 0.0
-        self._declare_parameters()
+        declare_sim_parameters(self)
         self.sim = Simulator(self._config_from_parameters())
         # Load the compiled integrator now (its first call takes about a second), not in the
         # first period: a realtime clock already running would then race to catch up.
@@ -109,6 +100,7 @@ class SimNode(Node):
                                                        STATUS_QOS)
         self._episode_states = EpisodeStates()  # lockstep: for sim/episode_states
         self._status_at = 0.0
+        self._matched_in_status = None  # what the last status said of _matched()
         self.clock_publisher = None
         if self.get_parameter('publish_clock').value:
             self.clock_publisher = self.create_publisher(Clock, '/clock', 10)
@@ -128,122 +120,20 @@ class SimNode(Node):
             f'{list(config.actuator_limit)}')
 
     # -- parameters ------------------------------------------------------------------------
-    def _declare_parameters(self):
-        self.declare_parameter('scenario', 'paper', ParameterDescriptor(
-            description='Named scenario (config/scenarios.yaml) giving the defaults below',
-            read_only=True))
-        scenario = get_scenario(self.get_parameter('scenario').value)
-        plant = scenario.plant_params()
-        disturbance = scenario.disturbances[0] if scenario.disturbances else {}
-        declare = self.declare_parameter
-        declare('model', plant.model, ParameterDescriptor(
-            description="Dynamic model: 'lagrange' (SPEC 1.1) or 'paper' (the printed "
-            "matrices, SPEC 1.2: an episode that meets their singularity ends as diverged, "
-            "singular_inertia)"))
-        for name, unit in (('m1', 'kg'), ('m2', 'kg'), ('m3', 'kg'), ('I1', 'kg·m²')):
-            declare(name, getattr(plant, name), ParameterDescriptor(
-                description=f'Plant {name} ({unit})', floating_point_range=_range(1e-9, 1e6)))
-        declare('g', plant.g, ParameterDescriptor(
-            description='Gravity (m/s²)', floating_point_range=_range(0.0, 100.0)))
-        declare('friction', list(plant.friction), ParameterDescriptor(
-            description='Viscous friction Fv per joint [N·m·s/rad, N·s/m, N·s/m]'))
-        declare('control_period', scenario.control_period, ParameterDescriptor(
-            description='Control period Δ (s)', floating_point_range=_range(1e-6, 1.0)))
-        declare('substeps', scenario.substeps, ParameterDescriptor(
-            description='RK4 steps per control period',
-            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
-        declare('duration', scenario.duration, ParameterDescriptor(
-            description='Episode length T (s); lockstep stops there (0: never)',
-            floating_point_range=_range(0.0, 1e6)))
-        declare('actuation_delay', scenario.actuation_delay, ParameterDescriptor(
-            description='lockstep: control periods between a state and the application of '
-            'its command (SPEC 4.1; realtime: none added, the loop latency is the delay)',
-            integer_range=[IntegerRange(from_value=0, to_value=1, step=1)]))
-        declare('actuator_limit', [v if math.isfinite(v) else 0.0
-                                   for v in scenario.actuator_limit], ParameterDescriptor(
-            description='|applied τ_i| limit per joint [N·m, N, N]; 0 = none'))
-        declare('plant_seed', -1, ParameterDescriptor(
-            description='Plant set seed S (SPEC 4.1); -1 = the plant of the parameters above. '
-            'Plant plant_index of the set scales m2, m3, I1 above and replaces friction',
-            integer_range=[IntegerRange(from_value=-1, to_value=2**31 - 1, step=1)]))
-        declare('plant_index', 0, ParameterDescriptor(
-            description='Plant j of the set plant_seed (0: the plant above, unchanged)',
-            integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1, step=1)]))
-        declare('mode', 'realtime', ParameterDescriptor(
-            description="'lockstep' (one command, one period) or 'realtime' (wall clock)"))
-        declare('autostart', True, ParameterDescriptor(
-            description='lockstep: publish the initial state at start (else wait for a reset)'))
-        declare('publish_clock', False, ParameterDescriptor(
-            description='Publish /clock with the simulated time', read_only=True))
-        declare('initial_state', list(scenario.initial_state), ParameterDescriptor(
-            description='Initial [q, q̇] (rad, m, m, rad/s, m/s, m/s)'))
-        self._declare_disturbance(disturbance)
-
-    def _declare_disturbance(self, disturbance):
-        """The disturbance.* parameters, their defaults the scenario's first disturbance."""
-        declare = self.declare_parameter
-        declare('disturbance.shape', disturbance.get('shape', 'none'), ParameterDescriptor(
-            description="External force f_ext: 'none', 'pulse', 'step' or 'sine'"))
-        declare('disturbance.joint', int(disturbance.get('joint', 3)), ParameterDescriptor(
-            description='Joint the disturbance acts on (1..3)',
-            integer_range=[IntegerRange(from_value=1, to_value=3, step=1)]))
-        for name, default, description in (
-                ('magnitude', 0.0, 'Force (N) or torque (N·m)'),
-                ('start', 0.0, 'Onset (s)'),
-                ('duration', 0.0, 'Length (s); 0 = until the end for step/sine'),
-                ('frequency', 0.0, 'Sine frequency (Hz)')):
-            declare(f'disturbance.{name}', float(disturbance.get(name, default)),
-                    ParameterDescriptor(description=description))
-
     def _candidate(self, changes):
         values = {name: self.get_parameter(name).value
                   for name in self._parameters if not name.startswith('qos_overrides')}
         values.update({p.name: p.value for p in changes})
         return values
 
-    def _config_from_values(self, v):
-        if v['mode'] not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {v['mode']!r}")
-        friction = list(v['friction'])
-        if len(friction) != 3:
-            raise ValueError(f'friction needs 3 values, got {len(friction)}')
-        plant = PlantParams(v['m1'], v['m2'], v['m3'], v['I1'], v['g'], tuple(friction),
-                            v['model'])
-        if v['plant_seed'] >= 0:
-            plant = set_plant(v['plant_seed'], v['plant_index'], plant)
-        limit = list(v['actuator_limit'])
-        if len(limit) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in limit):
-            raise ValueError(f'actuator_limit needs 3 finite values >= 0 (0: none), got {limit}')
-        for name in ('control_period', 'duration', 'disturbance.magnitude',
-                     'disturbance.start', 'disturbance.duration', 'disturbance.frequency'):
-            if not math.isfinite(v[name]):
-                raise ValueError(f'{name} must be finite, got {v[name]}')
-        period_ns = int(round(v['control_period'] * 1e9))
-        # A lockstep episode ends at T; realtime runs until stopped (someone is watching).
-        steps = int(round(v['duration'] * 1e9 / period_ns)) if v['mode'] == 'lockstep' else 0
-        if v['disturbance.shape'] == 'none':
-            disturbances = NO_DISTURBANCE
-        else:
-            disturbances = disturbance_row(
-                v['disturbance.joint'], v['disturbance.shape'], v['disturbance.magnitude'],
-                v['disturbance.start'], v['disturbance.duration'],
-                v['disturbance.frequency'])[None, :]
-        initial_state = list(v['initial_state'])
-        # Realtime adds no delay of its own: the loop's latency is the delay there.
-        delay = v['actuation_delay'] if v['mode'] == 'lockstep' else 0
-        return SimConfig(plant=plant, period_ns=period_ns, substeps=v['substeps'], steps=steps,
-                         initial_state=tuple(initial_state), disturbances=disturbances,
-                         actuation_delay=delay,
-                         actuator_limit=tuple(x if x > 0.0 else math.inf for x in limit))
-
     def _config_from_parameters(self):
-        return self._config_from_values(self._candidate([]))
+        return config_from_values(self._candidate([]))
 
     def validate_parameters_callback(self, parameters):
         if self.sim is None and not self._has_all_parameters():
             return SetParametersResult(successful=True)  # still declaring
         try:
-            self._config_from_values(self._candidate(parameters))
+            config_from_values(self._candidate(parameters))
         except (ValueError, TypeError) as error:
             names = ', '.join(p.name for p in parameters)
             return SetParametersResult(successful=False, reason=f'{names}: {error}')
@@ -324,8 +214,13 @@ class SimNode(Node):
 
     def resend_callback(self):
         """Lockstep: publish the state that waits for its command again once it is overdue,
-        and the status of a running episode every LOCKSTEP_STATUS_EVERY."""
-        if self.mode != 'lockstep' or not self.sim.advancing:
+        the status of a running episode every LOCKSTEP_STATUS_EVERY, and the status when the
+        controller's match changes."""
+        if self.mode != 'lockstep':
+            return
+        if self._matched() != self._matched_in_status:
+            self.publish_status()  # the controller connected, or left
+        if not self.sim.advancing:
             return
         now = time.monotonic()
         if (self._published_at is not None and self._controller_labels is not False
@@ -366,15 +261,22 @@ class SimNode(Node):
             self.episode_states_publisher.publish(
                 self._episode_states.message(self.sim.episode))
 
+    def _matched(self):
+        """(joint_states readers, command writers) this node is matched with."""
+        return (self.state_publisher.get_subscription_count(),
+                self.command_subscription.get_publisher_count())
+
     def publish_status(self):
         self._status_at = time.monotonic()
+        self._matched_in_status = readers, writers = self._matched()
         sim = self.sim
         level = {DIVERGED: DiagnosticStatus.ERROR}.get(sim.status, DiagnosticStatus.OK)
         message = sim.status
         if sim.reason:
             message = f'{sim.status}: {sim.reason} at t = {sim.t:g} s'
         values = {STATUS_KEY: sim.status, REASON_KEY: sim.reason, STEP_KEY: str(sim.k),
-                  TIME_KEY: repr(sim.t), EPISODE_KEY: str(sim.episode), MODE_KEY: self.mode}
+                  TIME_KEY: repr(sim.t), EPISODE_KEY: str(sim.episode), MODE_KEY: self.mode,
+                  STATE_READERS_KEY: str(readers), COMMAND_WRITERS_KEY: str(writers)}
         self.status_publisher.publish(DiagnosticStatus(
             level=level, name=self.get_fully_qualified_name(), message=message,
             hardware_id='cyl_arm_sim',

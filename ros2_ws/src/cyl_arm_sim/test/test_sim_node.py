@@ -612,6 +612,30 @@ def test_a_lockstep_state_whose_command_is_overdue_is_published_again(
     assert (probe.resends, len(probe.states)) == (resends, 2)
 
 
+def test_lockstep_sim_status_says_when_its_controller_connects_and_leaves(
+        processes, probe, tmp_path, wait_until):
+    """sim/status counts the joint_states readers and command writers the sim is matched
+    with, and comes again when they change, before any episode: the episode runner waits on
+    it for a worker whose sim and smc are still discovering each other."""
+    process, _ = start_sim(processes, probe, tmp_path, 'mode:=lockstep', 'autostart:=false',
+                           'scenario:=1khz_quick')
+    probe.wait_ready(wait_until, process)  # the probe's command writer is matched
+
+    def matched():
+        values = probe.status()
+        return int(values['joint_states_readers']), int(values['command_writers'])
+    assert wait_until(lambda: matched() == (0, 1), REPLY_TIMEOUT), \
+        f'sim/status says {matched()} (readers, writers), not the probe\'s writer alone'
+    probe.subscribe_states()
+    assert wait_until(lambda: matched() == (1, 1), REPLY_TIMEOUT), \
+        f'sim/status says {matched()} (readers, writers) after the probe subscribed'
+    probe.node.destroy_subscription(probe.state_subscription)
+    assert wait_until(lambda: matched() == (0, 1), REPLY_TIMEOUT), \
+        f'sim/status says {matched()} (readers, writers) after the probe left'
+    assert all({kv.key: kv.value for kv in m.values}['step'] == '0'
+               for m in probe.statuses), 'the sim advanced without a reset or a command'
+
+
 # -- divergence --------------------------------------------------------------------------------
 def test_divergence_stops_the_episode_with_state_bound_until_a_reset(episode, wait_until):
     probe = episode
