@@ -29,17 +29,22 @@ from cyl_arm_ga.episode import states_problem
 from cyl_arm_ga.episode_parameters import controller_parameters
 from cyl_arm_ga.episode_parameters import parameter
 from cyl_arm_ga.episode_parameters import sim_values
+from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import episode_of_states
 from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
+from cyl_arm_sim.interface import JOINT_NAMES
+from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import SMC_NODE
+from cyl_arm_sim.interface import STATE_READERS_KEY
 from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STATUS_READER_QOS
 from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.interface import TIME_KEY
@@ -65,7 +70,10 @@ def decode_states(message):
     """(stamps ns (n,), positions (n, 3), efforts (n, 3), the rows (n, 10)) of a
     sim/episode_states message."""
     rows = np.array(message.data, dtype=float).reshape(-1, len(EPISODE_STATE_COLUMNS))
-    return rows[:, 0].astype(np.int64), rows[:, 1:4], rows[:, 7:10], rows
+    position, effort = (EPISODE_STATE_COLUMNS.index(JOINT_NAMES[0]),
+                        EPISODE_STATE_COLUMNS.index(f'{JOINT_NAMES[0]}_effort'))
+    return (rows[:, 0].astype(np.int64), rows[:, position:position + 3],
+            rows[:, effort:effort + 3], rows)
 
 
 class RosEpisodeRunner:
@@ -98,6 +106,13 @@ class RosEpisodeRunner:
         self.status_subscription = node.create_subscription(
             DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
         self._statuses = {}    # episode number -> its latest sim/status values
+        self._last_status = None  # (monotonic s, values) of the newest sim/status
+        # The newest status also through a reader that gets it on matching (the one above
+        # is volatile: an old episode's status must not announce a reset), for whether the
+        # worker's smc and sim are matched with each other.
+        self.connection_subscription = node.create_subscription(
+            DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._connection_callback, STATUS_QOS)
+        self._connection = None  # (joint_states readers, command writers) the sim reported
         self._announced = -1   # the newest episode a reset's status announced
         self._call = None      # (client, request, answered, sent at) of the pending call
         self._call_number = 0  # answers to an earlier call than this one are stale
@@ -114,6 +129,7 @@ class RosEpisodeRunner:
         self._last_progress = time.monotonic()
 
     def close(self):
+        self.node.destroy_subscription(self.connection_subscription)
         self.node.destroy_subscription(self.status_subscription)
         self.node.destroy_subscription(self.states_subscription)
         self.node.destroy_client(self.parameter_client)
@@ -123,6 +139,20 @@ class RosEpisodeRunner:
     def services_ready(self):
         return all(client.service_is_ready() for client in (
             self.parameter_client, self.sim_parameter_client, self.reset_client))
+
+    def controller_connected(self):
+        """Whether the sim said it is matched with a joint_states reader and a command
+        writer (the smc): before that, a first episode would wait on the worker's own
+        discovery, which can take a DDS announcement period (3 s in Fast DDS)."""
+        return self._connection is not None and min(self._connection) >= 1
+
+    def _connection_callback(self, msg):
+        values = {kv.key: kv.value for kv in msg.values}
+        try:
+            self._connection = (int(values[STATE_READERS_KEY]),
+                                int(values[COMMAND_WRITERS_KEY]))
+        except (KeyError, ValueError):
+            pass  # a sim that does not say
 
     def spec_of(self, what, plant=None):
         """`what` as an EpisodeSpec: itself, or a ControllerConfig (None: the smc's own
@@ -156,7 +186,7 @@ class RosEpisodeRunner:
 
     def _call_service(self, client, request, answered):
         self._call_number += 1
-        self._call = (client, request, answered, time.monotonic())
+        self._call = (client, request, answered, None)
         self._send_call()
 
     def _send_call(self):
@@ -237,6 +267,7 @@ class RosEpisodeRunner:
         values = {kv.key: kv.value for kv in msg.values}
         episode = int(values.get(EPISODE_KEY, -1))
         self._statuses[episode] = values
+        self._last_status = (time.monotonic(), values)
         # A reset publishes the status of its new episode at step 0: that is its number.
         if values.get(STEP_KEY) == '0' and values.get(STATUS_KEY) == READY:
             self._announced = max(self._announced, episode)
@@ -274,8 +305,19 @@ class RosEpisodeRunner:
                 self._fail(WorkerFailure(
                     f'{self.namespace}: no progress for {self.stall_timeout:g} s in phase '
                     f'{self.phase} (at step {self._step()} of {self.spec.scenario.steps}; '
-                    f'calls resent by this runner: {self.resent_calls})'))
+                    f'{self._last_status_text()}; calls resent by this runner: '
+                    f'{self.resent_calls})'))
         return self.phase in ('finished', 'failed')
+
+    def _last_status_text(self):
+        if self._last_status is None:
+            return f'no {SIM_STATUS} heard'
+        at, values = self._last_status
+        return (f'last {SIM_STATUS} {time.monotonic() - at:.1f} s ago: episode '
+                f'{values.get(EPISODE_KEY)} {values.get(STATUS_KEY)} at step '
+                f'{values.get(STEP_KEY)}, matched {JOINT_STATES} readers '
+                f'{values.get(STATE_READERS_KEY)}, command writers '
+                f'{values.get(COMMAND_WRITERS_KEY)}')
 
     def result(self):
         """The finished Episode; raises the failure (WorkerFailure, ValueError) otherwise."""

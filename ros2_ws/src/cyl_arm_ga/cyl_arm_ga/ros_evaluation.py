@@ -62,23 +62,25 @@ class WorkerPool:
     def wait_ready(self, timeout=WORKER_START_TIMEOUT):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            # This side sees the graph; the sim and smc may see each other a little later: a
-            # first command sent before the sim's reader matched is lost, and the lockstep
-            # sim publishes its state again until one arrives (sim_node).
-            if all(r.services_ready() and self._connected(ns)
-                   for ns, r in self.runners.items()):
+            # This side sees the graph; the sim and smc may see each other later (on other
+            # hosts, up to a DDS announcement period): the sim says when they do.
+            if all(self._ready(ns) for ns in self.runners):
                 return
             for namespace, worker in self.workers.items():
                 if worker is not None and not worker.alive():
                     raise NoWorkers(f'worker {namespace} exited while starting '
                                     f'(see its log in {self.log_dir})')
             self.executor.spin_once(timeout_sec=0.1)
-        missing = [ns for ns, r in self.runners.items()
-                   if not (r.services_ready() and self._connected(ns))]
+        missing = [ns for ns in self.runners if not self._ready(ns)]
         raise NoWorkers(f'workers {missing} did not come up within {timeout:g} s (no '
                         f'{missing[0]}/{SIM_RESET} or {missing[0]}/{SMC_NODE} parameter '
                         'service, or '
                         f'the sim and smc of {missing[0]} are not connected)')
+
+    def _ready(self, namespace):
+        runner = self.runners[namespace]
+        return (runner.services_ready() and self._connected(namespace)
+                and runner.controller_connected())
 
     def _replace(self, namespace, reason):
         self.logger.warning(f'worker {namespace} failed ({reason}); '
