@@ -113,6 +113,21 @@ def test_best_gains_file_drives_smc_to_the_same_ise(ros_run, processes, ros_cont
         node.destroy_node()
 
 
+def test_a_run_along_another_reference_is_verified_over_ros_along_it(tmp_path):
+    """The reference the optimizer is given reaches the worker's smc: the verification's
+    episode over ROS equals the twin's along it (to 1e-9), which it would not if the smc
+    followed its own default."""
+    result = run_optimizer(tmp_path / 'run', *small_run(
+        'verify:=final', 'record:=none', 'reference.amplitude:=[0.5, 0.5, 0.5]',
+        'reference.offset:=[0.2, 0.0, 0.1]'))
+    assert result.returncode == 0, result.stdout + result.stderr
+    written = json.loads((tmp_path / 'run' / 'result.json').read_text())
+    assert written['reference']['reference.offset'] == [0.2, 0.0, 0.1]
+    (verification,) = written['verification']
+    assert verification['max_relative_difference'] <= 1e-9, verification
+    assert verification['ros_fitness'] == pytest.approx(written['best_fitness'], rel=1e-9)
+
+
 def test_ros_run_bag_holds_progress_and_the_best_episode(ros_run):
     output, _ = ros_run
     with Reader(output / 'bag') as bag:

@@ -11,9 +11,9 @@ from rcl_interfaces.msg import ParameterValue
 
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import Sine
+from cyl_arm_smc.reference import sine_parameters
 
 
-SINE_FIELDS = ('amplitude', 'frequency', 'phase', 'offset')
 NOMINAL_FIELDS = ('m1', 'm2', 'm3', 'I1', 'g')
 
 
@@ -50,8 +50,7 @@ def smc_values(spec, publish_diagnostics=False, gains=True):
         values.update({'law': config.law, 'boundary_layer': config.boundary_layer,
                        'fuzzy.phi_s': config.phi_s, 'fuzzy.phi_r': config.phi_r})
     values['torque_limit'] = _zero_for_none(config.torque_limit)
-    for name in SINE_FIELDS:
-        values[f'reference.{name}'] = [getattr(joint, name) for joint in spec.reference]
+    values.update(sine_parameters(spec.reference))
     values.update({f'nominal.{name}': getattr(spec.nominal, name) for name in NOMINAL_FIELDS})
     values['nominal.model'] = spec.nominal.model
     values['publish_diagnostics'] = publish_diagnostics

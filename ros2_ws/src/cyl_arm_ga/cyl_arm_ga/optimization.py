@@ -16,6 +16,7 @@ import time
 
 from std_msgs.msg import String
 
+from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.ga import GA
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
@@ -29,6 +30,7 @@ from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import twin_episode
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import load_preset
+from cyl_arm_smc.reference import sine_parameters
 
 
 VERIFY_TOLERANCE = 1e-9
@@ -316,6 +318,7 @@ class OptimizationRun:
             'backend': s['evaluation'],
             'law': s['law'],
             'boundary_layer': s['boundary_layer'],
+            'reference': sine_parameters(self.spec.reference),
             'ga_settings': {k: v for k, v in vars(ga.options).items()},
             'best_metrics': twin_episode(self.spec.with_genes(best.genes)).metrics,
             'table2': {'genes': genes_dict(table2.genes), 'fitness': table2_episode.fitness,
@@ -325,10 +328,13 @@ class OptimizationRun:
             'timing': self.timing,
         }
         self.directory.write_json('result.json', result)
+        # The gains hold for the reference they were tuned on: one other than SPEC 2's goes
+        # into the file, so that the smc it drives follows it.
+        reference = None if self.spec.reference == PAPER_REFERENCE else self.spec.reference
         self.directory.write_best_gains(
             best, '\n'.join([f'GA best gains, scenario {self.scenario.name}, seed {s["seed"]}: '
                              f'ISE {ga.best_f:.10g} ({ga.stop_reason})',
                              *deployment_warning(self.scenario),
                              'ros2 run cyl_arm_smc smc --ros-args --params-file '
-                             'best_gains.yaml']))
+                             'best_gains.yaml']), reference=reference)
         return result

@@ -42,11 +42,14 @@ from cyl_arm_ga.ros_evaluation import NoWorkers
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_ga.run_start import DEFAULT_REFERENCE
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import summary
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.laws import GENE_NAMES
+from cyl_arm_smc.reference import sine_parameters
+from cyl_arm_smc.reference import sines_of_parameters
 
 
 EVALUATIONS = ('twin', 'ros')
@@ -96,7 +99,10 @@ def _typed_parameters(d):
         ('record', 'best', "Episodes recorded in the run bag: 'none', 'best', 'all'"),
         ('output_dir', '', 'Run directory (default ./runs/<timestamp>)'),
         ('resume', False, 'Continue the run in output_dir from its checkpoint'),
-        ('stall_timeout', 10.0, 'Seconds without progress before a worker is replaced'))
+        ('stall_timeout', 10.0, 'Seconds without progress before a worker is replaced'),
+        *((name, default, f"ise: the sine reference's {name.removeprefix('reference.')} per "
+           "joint, sent to the smc (q_d = A sin(2πft + φ) + offset; SPEC 2's by default)")
+          for name, default in DEFAULT_REFERENCE.items()))
 
 
 class OptimizerNode(Node):
@@ -233,6 +239,10 @@ def validate_settings(s, namespace='/'):
     need(s['stall_timeout'] > 0 and math.isfinite(s['stall_timeout']), 'stall_timeout', '> 0')
     for name in ('crossover_fraction', 'fitness_limit', 'function_tolerance'):
         need(math.isfinite(s[name]), name, 'finite')
+    try:  # validated, and as plain lists (a node gives arrays)
+        s.update(sine_parameters(sines_of_parameters(s)))
+    except ValueError as error:
+        raise SettingsError(f'parameter {error}') from None
     _worker_namespaces(s, namespace, need)
     if not s['output_dir']:
         s['output_dir'] = os.path.join('runs', datetime.now().strftime('%Y-%m-%d_%H-%M-%S'))
@@ -272,6 +282,9 @@ def _pareto_settings(s, need):
     need(s['law'] == 'smc', 'law', "'smc' for objective pareto (its boundary layer is a gene)")
     need(s['boundary_layer'] == 0.0, 'boundary_layer',
          'unset for objective pareto (the boundary layer is the tenth gene)')
+    for name, default in DEFAULT_REFERENCE.items():
+        need(s[name] == default, name, "unset for objective pareto (its plant sets follow "
+             "SPEC 2's reference; objective ise takes another)")
     try:
         s['pareto'] = ParetoSettings(
             scenario=s['scenario'], plants=s['plants'], plant_seed=s['plant_seed'],

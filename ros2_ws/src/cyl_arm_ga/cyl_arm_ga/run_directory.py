@@ -140,9 +140,9 @@ class RunDirectory:
         writer.writerows(rows)
         self.write_text(name, stream.getvalue())
 
-    def write_best_gains(self, config, comment):
+    def write_best_gains(self, config, comment, reference=None):
         descriptor, temporary = tempfile.mkstemp(dir=self.path, prefix='.best_gains.')
         os.close(descriptor)
-        write_parameter_file(temporary, config, comment)
+        write_parameter_file(temporary, config, comment, reference=reference)
         os.chmod(temporary, FILE_MODE)
         os.replace(temporary, self.file('best_gains.yaml'))

@@ -6,23 +6,31 @@ builds the run's problem and workers from a RunStart (optimizer_node.make_run).
 from dataclasses import dataclass
 
 from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
+from cyl_arm_smc.reference import sine_parameters
+from cyl_arm_smc.reference import sines_of_parameters
 
+
+# The reference every episode of a run follows, as the smc's parameters spell it
+# (reference.amplitude, .frequency, .phase, .offset: one value per joint); SPEC 2's by default.
+DEFAULT_REFERENCE = sine_parameters(PAPER_REFERENCE)
 
 # What a resumed run keeps from its checkpoint, whatever it is started with.
-SETTINGS_OF_THE_RUN = ('scenario', 'model', 'law', 'boundary_layer', 'seed', 'evaluation')
+SETTINGS_OF_THE_RUN = ('scenario', 'model', 'law', 'boundary_layer', 'seed', 'evaluation',
+                       *DEFAULT_REFERENCE)
 
 
 def run_spec(scenario, settings):
     """The EpisodeSpec of a run's episodes (its gains are each individual's): the scenario,
-    the law and boundary layer of the settings, the scenario's torque limit, SPEC 2's
-    reference, the scenario's plant and nominal model."""
+    the law and boundary layer of the settings, the scenario's torque limit, the settings'
+    reference (reference.*), the scenario's plant and nominal model."""
     template = ControllerConfig(genes=(1.0,) * 9, law=settings['law'],
                                 boundary_layer=settings['boundary_layer'],
                                 torque_limit=scenario.torque_limit)
-    return EpisodeSpec(scenario, template)
+    return EpisodeSpec(scenario, template, reference=sines_of_parameters(settings))
 
 
 @dataclass
@@ -60,6 +68,8 @@ def start_run(settings, logger):
     checkpoint = directory.read_checkpoint()
     stored = checkpoint['settings']
     stored.setdefault('model', '')  # a checkpoint from before the model setting
+    for name, default in DEFAULT_REFERENCE.items():  # ... or before the reference settings
+        stored.setdefault(name, default)
     changed = [k for k in SETTINGS_OF_THE_RUN if stored.get(k) != settings.get(k)]
     if changed:
         logger.warning(f'resume: keeping the run\'s own {", ".join(changed)} from its '

@@ -5,6 +5,7 @@ import yaml
 from cyl_arm_sim.scenarios import config_path
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
+from cyl_arm_smc.reference import sine_parameters
 
 
 PRESETS = ('table2', 'conventional_smc', 'fuzzy_smc')
@@ -62,12 +63,16 @@ def load_preset(name):
     return config_from_parameters(parameters_from_file(path), source=path)
 
 
-def write_parameter_file(path, config, comment=''):
-    """A parameter file that `smc --ros-args --params-file` loads as is."""
+def write_parameter_file(path, config, comment='', reference=None):
+    """A parameter file that `smc --ros-args --params-file` loads as is; with `reference`
+    (three Sine trajectories) also the smc's reference.* parameters."""
     parameters = {'law': config.law, 'boundary_layer': config.boundary_layer}
     parameters.update({name: value for name, value in zip(GENE_NAMES, config.genes)})
     if config.law == 'fuzzy_smc':
         parameters['fuzzy'] = {'phi_s': config.phi_s, 'phi_r': config.phi_r}
+    if reference is not None:
+        parameters['reference'] = {name.removeprefix('reference.'): values
+                                   for name, values in sine_parameters(reference).items()}
     text = ''.join(f'# {line}\n' for line in comment.splitlines())
     text += yaml.safe_dump({'/**': {'ros__parameters': parameters}}, sort_keys=False)
     with open(path, 'w') as stream:

@@ -47,6 +47,35 @@ class QuinticStep:
         return [QUINTIC, *values]
 
 
+# The smc's (and the optimizer's) parameters reference.<field>: one value per joint each.
+SINE_FIELDS = ('amplitude', 'frequency', 'phase', 'offset')
+
+
+def sine_parameters(joints):
+    """{'reference.<field>': [joint 1, joint 2, joint 3]} of three Sine trajectories."""
+    return {f'reference.{name}': [float(getattr(joint, name)) for joint in joints]
+            for name in SINE_FIELDS}
+
+
+def sines_of_parameters(values):
+    """The three Sine trajectories of reference.<field> parameters (a dict holding the four
+    keys); ValueError names the parameter at fault."""
+    columns = {}
+    for name in SINE_FIELDS:
+        given = values[f'reference.{name}']
+        try:
+            column = [float(v) for v in given]
+        except (TypeError, ValueError):
+            column = []
+        if len(column) != 3 or not all(math.isfinite(v) for v in column):
+            raise ValueError(f'reference.{name}: needs 3 finite numbers, one per joint, '
+                             f'got {given!r}')
+        columns[name] = column
+    if min(columns['frequency']) < 0.0:
+        raise ValueError(f"reference.frequency: needs values >= 0, got {columns['frequency']}")
+    return tuple(Sine(*(columns[name][i] for name in SINE_FIELDS)) for i in range(3))
+
+
 def paper_reference():
     """The paper's reference on all three joints: sin(2π·t + π/2)."""
     return reference_table([Sine()] * 3)

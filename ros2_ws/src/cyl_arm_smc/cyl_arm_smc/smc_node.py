@@ -51,6 +51,8 @@ from cyl_arm_smc.laws import TAU
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.reference import reference_table
 from cyl_arm_smc.reference import Sine
+from cyl_arm_smc.reference import sine_parameters
+from cyl_arm_smc.reference import sines_of_parameters
 
 
 DEFAULT_GENES = (20.0, 1.0, 20.0, 1.0, 20.0, 1.0, 50.0, 50.0, 50.0)  # conventional_smc
@@ -71,16 +73,7 @@ class Controller:
             boundary_layer=self.config.boundary_layer, phi_s=self.config.phi_s,
             phi_r=self.config.phi_r,
             torque_limit=tuple(v if v > 0.0 else math.inf for v in limits))
-        joints = []
-        for i in range(3):
-            field = {name: list(values[f'reference.{name}']) for name in
-                     ('amplitude', 'frequency', 'phase', 'offset')}
-            for name, column in field.items():
-                if len(column) != 3:
-                    raise ValueError(f'reference.{name} needs 3 values, got {len(column)}')
-            joints.append(Sine(*(field[name][i] for name in
-                                 ('amplitude', 'frequency', 'phase', 'offset'))))
-        self.reference = reference_table(joints)
+        self.reference = reference_table(sines_of_parameters(values))
         model = values['nominal.model']
         if model not in MODELS:
             raise ValueError(f'nominal.model must be one of {MODELS}, got {model!r}')
@@ -139,10 +132,10 @@ class SmcNode(Node):
         declare('fuzzy.phi_r', 500.0, ParameterDescriptor(description='Fuzzy-SMC scale of ṡ'))
         declare('torque_limit', [0.0, 0.0, 0.0], ParameterDescriptor(
             description='Per-joint |τ| limit [N·m, N, N]; 0 = none'))
-        reference = Sine()
-        for name in ('amplitude', 'frequency', 'phase', 'offset'):
-            declare(f'reference.{name}', [getattr(reference, name)] * 3, ParameterDescriptor(
-                description=f'Sine reference {name} per joint (q_d = A sin(2πft + φ) + offset)'))
+        for name, values in sine_parameters([Sine()] * 3).items():
+            declare(name, values, ParameterDescriptor(
+                description=f"Sine reference {name.removeprefix('reference.')} per joint "
+                            '(q_d = A sin(2πft + φ) + offset)'))
         nominal = PlantParams()
         for name in NOMINAL:
             declare(f'nominal.{name}', getattr(nominal, name), ParameterDescriptor(
