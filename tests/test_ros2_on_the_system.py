@@ -24,7 +24,8 @@ COMMAND_TIMEOUT = 60.0
 LOST_NOTICE = 'A message was lost!!!'
 NODES = [f'{NS}/sim', f'{NS}/smc']
 TOPICS = ['/live/effort_controller/commands', '/live/joint_states', '/live/sim/status',
-          '/live/smc/reference', '/live/smc/sliding_surface', '/live/smc/tracking_error',
+          '/live/smc/reference', '/live/smc/sliding_surface', '/live/smc/status',
+          '/live/smc/tracking_error',
           '/parameter_events', '/rosout']
 
 

@@ -29,20 +29,22 @@ from cyl_arm_ga.episode import states_problem
 from cyl_arm_ga.episode_parameters import controller_parameters
 from cyl_arm_ga.episode_parameters import parameter
 from cyl_arm_ga.episode_parameters import sim_values
+from cyl_arm_sim.interface import COMMAND_READERS_KEY
 from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import episode_of_states
 from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
-from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import SMC_NODE
+from cyl_arm_sim.interface import SMC_STATUS
 from cyl_arm_sim.interface import STATE_READERS_KEY
+from cyl_arm_sim.interface import STATE_WRITERS_KEY
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STATUS_READER_QOS
@@ -60,6 +62,11 @@ from cyl_arm_smc.laws import ControllerConfig
 # is sent again only while its episode is not announced, and should both resets happen, the
 # second one starts the episode over (the sim's sim/episode_states start at its state 0).
 RESEND_AFTER = 2.0
+
+
+# What the sim (readers of its states, writers of commands) and the smc (writers of states,
+# readers of its commands) say they are matched with.
+MATCH_KEYS = (STATE_READERS_KEY, COMMAND_WRITERS_KEY, STATE_WRITERS_KEY, COMMAND_READERS_KEY)
 
 
 class WorkerFailure(Exception):
@@ -107,12 +114,13 @@ class RosEpisodeRunner:
             DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._status_callback, STATUS_READER_QOS)
         self._statuses = {}    # episode number -> its latest sim/status values
         self._last_status = None  # (monotonic s, values) of the newest sim/status
-        # The newest status also through a reader that gets it on matching (the one above
-        # is volatile: an old episode's status must not announce a reset), for whether the
-        # worker's smc and sim are matched with each other.
-        self.connection_subscription = node.create_subscription(
-            DiagnosticStatus, f'{ns}/{SIM_STATUS}', self._connection_callback, STATUS_QOS)
-        self._connection = None  # (joint_states readers, command writers) the sim reported
+        # Whether the worker's sim and smc are matched with each other, each side's half
+        # from its own status: sim/status through a reader that gets the newest on matching
+        # (the one above is volatile: an old episode's status must not announce a reset).
+        self._matched = {}  # status key -> count, the newest of both nodes
+        self.connection_subscriptions = [node.create_subscription(
+            DiagnosticStatus, f'{ns}/{topic}', self._connection_callback, STATUS_QOS)
+            for topic in (SIM_STATUS, SMC_STATUS)]
         self._announced = -1   # the newest episode a reset's status announced
         self._call = None      # (client, request, answered, sent at) of the pending call
         self._call_number = 0  # answers to an earlier call than this one are stale
@@ -129,7 +137,8 @@ class RosEpisodeRunner:
         self._last_progress = time.monotonic()
 
     def close(self):
-        self.node.destroy_subscription(self.connection_subscription)
+        for subscription in self.connection_subscriptions:
+            self.node.destroy_subscription(subscription)
         self.node.destroy_subscription(self.status_subscription)
         self.node.destroy_subscription(self.states_subscription)
         self.node.destroy_client(self.parameter_client)
@@ -141,18 +150,16 @@ class RosEpisodeRunner:
             self.parameter_client, self.sim_parameter_client, self.reset_client))
 
     def controller_connected(self):
-        """Whether the sim said it is matched with a joint_states reader and a command
-        writer (the smc): before that, a first episode would wait on the worker's own
-        discovery, which can take a DDS announcement period (3 s in Fast DDS)."""
-        return self._connection is not None and min(self._connection) >= 1
+        """Whether the sim and the smc each said they are matched with the other's writer
+        and reader (DDS lets neither side see the other's half): before that, a first
+        episode would wait on the worker's own discovery, which can take a DDS announcement
+        period (3 s in Fast DDS)."""
+        return all(self._matched.get(key, 0) >= 1 for key in MATCH_KEYS)
 
     def _connection_callback(self, msg):
-        values = {kv.key: kv.value for kv in msg.values}
-        try:
-            self._connection = (int(values[STATE_READERS_KEY]),
-                                int(values[COMMAND_WRITERS_KEY]))
-        except (KeyError, ValueError):
-            pass  # a sim that does not say
+        for kv in msg.values:
+            if kv.key in MATCH_KEYS and kv.value.isdigit():
+                self._matched[kv.key] = int(kv.value)
 
     def spec_of(self, what, plant=None):
         """`what` as an EpisodeSpec: itself, or a ControllerConfig (None: the smc's own
@@ -315,9 +322,8 @@ class RosEpisodeRunner:
         at, values = self._last_status
         return (f'last {SIM_STATUS} {time.monotonic() - at:.1f} s ago: episode '
                 f'{values.get(EPISODE_KEY)} {values.get(STATUS_KEY)} at step '
-                f'{values.get(STEP_KEY)}, matched {JOINT_STATES} readers '
-                f'{values.get(STATE_READERS_KEY)}, command writers '
-                f'{values.get(COMMAND_WRITERS_KEY)}')
+                f'{values.get(STEP_KEY)}; matched: '
+                + ', '.join(f'{key} {self._matched.get(key, "?")}' for key in MATCH_KEYS))
 
     def result(self):
         """The finished Episode; raises the failure (WorkerFailure, ValueError) otherwise."""

@@ -38,6 +38,7 @@ SIM_EPISODE_STATES = 'sim/episode_states'      # std_msgs/Float64MultiArray, see
 SMC_REFERENCE = 'smc/reference'                # sensor_msgs/JointState, the smc's diagnostics
 SMC_TRACKING_ERROR = 'smc/tracking_error'
 SMC_SLIDING_SURFACE = 'smc/sliding_surface'
+SMC_STATUS = 'smc/status'                      # diagnostic_msgs/DiagnosticStatus (STATUS_QOS)
 SIM_NODE = 'sim'                               # node names (their parameter services)
 SMC_NODE = 'smc'
 
@@ -55,6 +56,13 @@ MODE_KEY = 'mode'
 # they change, so that a reader of its latest status, STATUS_QOS, sees it connect).
 STATE_READERS_KEY = 'joint_states_readers'
 COMMAND_WRITERS_KEY = 'command_writers'
+# The keys of smc/status: the other half of the match (DDS lets neither side see the other's),
+# the joint_states writers and command readers the smc is matched with; published at every
+# change. The worker's loop is wired when all four counts are >= 1.
+STATE_WRITERS_KEY = 'joint_states_writers'
+COMMAND_READERS_KEY = 'command_readers'
+# How often a node looks at its match counts for those statuses.
+MATCH_CHECK_PERIOD = 0.25  # s
 
 # The command's layout label: `theta1,q2,q3@<stamp ns>`, the stamp of the state it answers
 # (ros2_control's effort controllers ignore the layout).

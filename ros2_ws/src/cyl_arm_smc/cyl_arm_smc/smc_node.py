@@ -17,6 +17,8 @@ import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
@@ -28,15 +30,20 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from cyl_arm_sim.interface import COMMAND_LABEL_PREFIX
+from cyl_arm_sim.interface import COMMAND_READERS_KEY
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import CONTROLLER_STATE_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
 from cyl_arm_sim.interface import SMC_COMMAND_QOS as COMMAND_QOS
 from cyl_arm_sim.interface import SMC_NODE
 from cyl_arm_sim.interface import SMC_REFERENCE
 from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
+from cyl_arm_sim.interface import SMC_STATUS
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
+from cyl_arm_sim.interface import STATE_WRITERS_KEY
+from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.spin import run_node
@@ -111,6 +118,9 @@ class SmcNode(Node):
                                                        DIAGNOSTICS_DEPTH)
         self.state_subscription = None
         self._subscribe_states(DurabilityPolicy.TRANSIENT_LOCAL)
+        self.status_publisher = self.create_publisher(DiagnosticStatus, SMC_STATUS, STATUS_QOS)
+        self._matched_in_status = None
+        self.match_timer = self.create_timer(MATCH_CHECK_PERIOD, self.match_callback)
         self.get_logger().info(f'{self.controller.config.law} controller, gains '
                                + ', '.join(f'{n}={v:g}' for n, v in
                                            zip(GENE_NAMES, self.controller.config.genes)))
@@ -228,6 +238,21 @@ class SmcNode(Node):
         self._answered = (key, command)
         if c.publish_diagnostics:
             self._publish_diagnostics(msg.header, out)
+
+    def match_callback(self):
+        """smc/status when the joint_states writers or command readers this node is matched
+        with change (interface.py): a worker's episode runner waits for both halves."""
+        matched = (self.state_subscription.get_publisher_count(),
+                   self.command_publisher.get_subscription_count())
+        if matched == self._matched_in_status:
+            return
+        self._matched_in_status = writers, readers = matched
+        self.status_publisher.publish(DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(),
+            message=f'matched with {writers} state writer(s), {readers} command reader(s)',
+            hardware_id='cyl_arm_smc',
+            values=[KeyValue(key=STATE_WRITERS_KEY, value=str(writers)),
+                    KeyValue(key=COMMAND_READERS_KEY, value=str(readers))]))
 
     def _publish_diagnostics(self, header, out):
         self.reference_publisher.publish(JointState(

@@ -589,3 +589,42 @@ def test_an_invalid_start_parameter_or_file_exits_non_zero_with_the_reason(
         assert 'smc: invalid' in output, output
         assert name in output[output.index('smc: invalid'):], output
         assert re.search(r'smc: invalid (parameters|arguments)', output)
+
+
+def test_smc_status_says_when_a_sim_connects_and_leaves(processes, ros_context, wait_until):
+    """smc/status counts the joint_states writers and command readers the smc is matched
+    with (the other half of the sim's counts in sim/status), again at every change."""
+    namespace = '/smc_test_status'
+    smc = processes.start(smc_command(namespace, 'conventional_smc', relayed=False),
+                          stdin=subprocess.DEVNULL)
+    node = rclpy.create_node('fake_sim', namespace=namespace, context=ros_context)
+    statuses = []
+    node.create_subscription(DiagnosticStatus, 'smc/status', statuses.append, STATUS_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+
+    def matched():
+        if not statuses:
+            return None
+        values = {kv.key: kv.value for kv in statuses[-1].values}
+        return int(values['joint_states_writers']), int(values['command_readers'])
+
+    def spin_until(expected, what):
+        def spun():
+            executor.spin_once(timeout_sec=0.05)
+            assert smc.poll() is None, 'the smc exited'
+            return matched() == expected
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), \
+            f'smc/status says {matched()} (writers, readers), not {expected}, {what}'
+    try:
+        spin_until((0, 0), 'before a sim')
+        states = node.create_publisher(JointState, 'joint_states', STATUS_QOS)
+        commands = node.create_subscription(Float64MultiArray, 'effort_controller/commands',
+                                            lambda msg: None, COMMAND_QOS)
+        spin_until((1, 1), 'once this node writes states and reads commands')
+        node.destroy_publisher(states)
+        node.destroy_subscription(commands)
+        spin_until((0, 0), 'after this node left')
+    finally:
+        executor.shutdown()
+        node.destroy_node()
