@@ -25,6 +25,10 @@ SMALL = ('scenario:=1khz_quick', 'population_size:=6', 'max_generations:=3', 'se
          'verify:=none', 'record:=none')
 RESULT_KEYS = ('best_fitness', 'best_genes', 'generations', 'evaluations', 'stop_reason')
 RUN_TIMEOUT = 300.0
+# Short, so that the cut host is dropped soon, but above what a worker's first step can take
+# on two cores that both workers start on at once (a quiet fresh-clone run saw 3 s pass at
+# step 0 with all four match counts in place).
+STALL_TIMEOUT = 6.0
 
 
 def ip(*arguments, check=True):
@@ -145,7 +149,8 @@ def test_a_run_over_two_worker_hosts_survives_losing_one(processes, hosts, tmp_p
         optimizer = processes.start(hosts.inside(hosts.optimizer, [
             executable('cyl_arm_ga', 'optimizer'), '--ros-args', '-p', f'output_dir:={output}',
             *_p(SMALL), *_p(['evaluation:=ros', 'spawn_workers:=false',
-                             "worker_namespaces:=['/h1', '/h2']", 'stall_timeout:=3.0'])]),
+                             "worker_namespaces:=['/h1', '/h2']",
+                             f'stall_timeout:={STALL_TIMEOUT}'])]),
             env=hosts.env(), stdin=subprocess.DEVNULL, stdout=stream)
     # The run starts once both remote workers answer; cut /h1 off during generation 1.
     started = wait_until(lambda: checkpoint_generation(output) >= 0
@@ -155,7 +160,7 @@ def test_a_run_over_two_worker_hosts_survives_losing_one(processes, hosts, tmp_p
     hosts.cut(h1)
     assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, logs()
     text = log.read_text()
-    assert 'worker /h1 failed (/h1: no progress for 3 s' in text, logs()
+    assert f'worker /h1 failed (/h1: no progress for {STALL_TIMEOUT:g} s' in text, logs()
     assert 'dropping it' in text, logs()
     assert 'worker /h2 failed' not in text, logs()
     result = json.loads((output / 'result.json').read_text())

@@ -106,6 +106,12 @@ class SmcNode(Node):
         self.memory = new_state()
         self._output = np.zeros((5, 3))
         self._state = np.zeros(6)
+        # Load the compiled law now (its first call takes about 0.4 s, several seconds on
+        # busy cores), not at the first state: a lockstep sim would wait that long, and a
+        # realtime one would run without torque meanwhile. Scratch memory: nothing carries.
+        c = self.controller
+        control(0.0, self._state, c.genes, c.settings, c.reference, c.nominal, new_state(),
+                np.zeros((5, 3)))
         self._last_warning = 0.0
 
         self.command_publisher = self.create_publisher(
