@@ -29,13 +29,13 @@ from cyl_arm_ga.episode import states_problem
 from cyl_arm_ga.episode_parameters import controller_parameters
 from cyl_arm_ga.episode_parameters import parameter
 from cyl_arm_ga.episode_parameters import sim_values
-from cyl_arm_sim.interface import COMMAND_READERS_KEY
-from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import episode_of_states
 from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
+from cyl_arm_sim.interface import LOOP_MATCH_KEYS
+from cyl_arm_sim.interface import match_counts
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
@@ -43,8 +43,6 @@ from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import SMC_NODE
 from cyl_arm_sim.interface import SMC_STATUS
-from cyl_arm_sim.interface import STATE_READERS_KEY
-from cyl_arm_sim.interface import STATE_WRITERS_KEY
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STATUS_READER_QOS
@@ -63,10 +61,6 @@ from cyl_arm_smc.laws import ControllerConfig
 # second one starts the episode over (the sim's sim/episode_states start at its state 0).
 RESEND_AFTER = 2.0
 
-
-# What the sim (readers of its states, writers of commands) and the smc (writers of states,
-# readers of its commands) say they are matched with.
-MATCH_KEYS = (STATE_READERS_KEY, COMMAND_WRITERS_KEY, STATE_WRITERS_KEY, COMMAND_READERS_KEY)
 
 
 class WorkerFailure(Exception):
@@ -154,12 +148,10 @@ class RosEpisodeRunner:
         and reader (DDS lets neither side see the other's half): before that, a first
         episode would wait on the worker's own discovery, which can take a DDS announcement
         period (3 s in Fast DDS)."""
-        return all(self._matched.get(key, 0) >= 1 for key in MATCH_KEYS)
+        return all(self._matched.get(key, 0) >= 1 for key in LOOP_MATCH_KEYS)
 
     def _connection_callback(self, msg):
-        for kv in msg.values:
-            if kv.key in MATCH_KEYS and kv.value.isdigit():
-                self._matched[kv.key] = int(kv.value)
+        self._matched.update(match_counts(msg))
 
     def spec_of(self, what, plant=None):
         """`what` as an EpisodeSpec: itself, or a ControllerConfig (None: the smc's own
@@ -323,7 +315,7 @@ class RosEpisodeRunner:
         return (f'last {SIM_STATUS} {time.monotonic() - at:.1f} s ago: episode '
                 f'{values.get(EPISODE_KEY)} {values.get(STATUS_KEY)} at step '
                 f'{values.get(STEP_KEY)}; matched: '
-                + ', '.join(f'{key} {self._matched.get(key, "?")}' for key in MATCH_KEYS))
+                + ', '.join(f'{key} {self._matched.get(key, "?")}' for key in LOOP_MATCH_KEYS))
 
     def result(self):
         """The finished Episode; raises the failure (WorkerFailure, ValueError) otherwise."""

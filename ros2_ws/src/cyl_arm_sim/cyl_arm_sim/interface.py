@@ -61,6 +61,36 @@ COMMAND_WRITERS_KEY = 'command_writers'
 # change. The worker's loop is wired when all four counts are >= 1.
 STATE_WRITERS_KEY = 'joint_states_writers'
 COMMAND_READERS_KEY = 'command_readers'
+# ... and, in both statuses, how many readers every other topic the node writes is matched
+# with, so that a recorder can wait until the writers see it (a reader that sees a writer
+# says nothing of the writer seeing it: a recording that started on the reader's side alone
+# held 3 of an episode's 251 states on a starved machine).
+STATUS_READERS_KEY = 'status_readers'
+REFERENCE_READERS_KEY = 'reference_readers'
+TRACKING_ERROR_READERS_KEY = 'tracking_error_readers'
+SLIDING_SURFACE_READERS_KEY = 'sliding_surface_readers'
+# Each topic a worker writes: the status that counts its writer's matched readers, and the key.
+READERS_IN_STATUS = {
+    JOINT_STATES: (SIM_STATUS, STATE_READERS_KEY),
+    SIM_STATUS: (SIM_STATUS, STATUS_READERS_KEY),
+    COMMANDS: (SMC_STATUS, COMMAND_READERS_KEY),
+    SMC_REFERENCE: (SMC_STATUS, REFERENCE_READERS_KEY),
+    SMC_TRACKING_ERROR: (SMC_STATUS, TRACKING_ERROR_READERS_KEY),
+    SMC_SLIDING_SURFACE: (SMC_STATUS, SLIDING_SURFACE_READERS_KEY),
+}
+# A worker's loop is wired when each of these is >= 1 (the sim's half and the smc's).
+LOOP_MATCH_KEYS = (STATE_READERS_KEY, COMMAND_WRITERS_KEY, STATE_WRITERS_KEY,
+                   COMMAND_READERS_KEY)
+MATCH_COUNT_KEYS = LOOP_MATCH_KEYS + tuple(key for _, key in READERS_IN_STATUS.values()
+                                           if key not in LOOP_MATCH_KEYS)
+
+
+def match_counts(status):
+    """The match counts (status key -> int) a sim/status or smc/status message carries."""
+    return {kv.key: int(kv.value) for kv in status.values
+            if kv.key in MATCH_COUNT_KEYS and kv.value.isdigit()}
+
+
 # How often a node looks at its match counts for those statuses.
 MATCH_CHECK_PERIOD = 0.25  # s
 

@@ -11,12 +11,13 @@ Modes: `lockstep` — each command advances exactly one control period, then the
 published (`joint_states` is transient local with a history of 1000 states, so a controller
 that starts late still receives the current state and a slow recorder loses none; a state
 whose command is 0.5 s overdue is published again, the same message, to a controller that
-labels its commands); `sim/status` every 0.5 s while an episode runs and when the controller
-connects or leaves, and the episode's states in one message on `sim/episode_states` when it
-ends;
+labels its commands); `sim/status` every 0.5 s while an episode runs, and the episode's
+states in one message on `sim/episode_states` when it ends;
 `realtime` — a wall-clock timer advances the plant with the latest command held
 (`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
-a history of 0.1 s at 1 kHz). Names, QoS and status keys: cyl_arm_sim.interface.
+a history of 0.1 s at 1 kHz). In both modes `sim/status` is published again when a reader
+or writer of the sim's topics connects or leaves. Names, QoS and status keys:
+cyl_arm_sim.interface.
 """
 
 import math
@@ -40,6 +41,7 @@ from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
 from cyl_arm_sim.interface import MODE_KEY
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_EPISODE_STATES
@@ -50,6 +52,7 @@ from cyl_arm_sim.interface import STATE_QOS
 from cyl_arm_sim.interface import STATE_READERS_KEY
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
+from cyl_arm_sim.interface import STATUS_READERS_KEY
 from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.interface import TIME_KEY
 from cyl_arm_sim.sim_parameters import config_from_values
@@ -109,6 +112,7 @@ class SimNode(Node):
         self.reset_service = self.create_service(Trigger, SIM_RESET, self.reset_callback)
         self.latest_command = [0.0, 0.0, 0.0]
         self.resend_timer = self.create_timer(LOCKSTEP_RESEND_AFTER / 2, self.resend_callback)
+        self.match_timer = self.create_timer(MATCH_CHECK_PERIOD, self.match_callback)
 
         self._start_mode()
         length = (f'episode {self.get_parameter("duration").value:g} s' if self.sim.config.steps
@@ -214,13 +218,8 @@ class SimNode(Node):
 
     def resend_callback(self):
         """Lockstep: publish the state that waits for its command again once it is overdue,
-        the status of a running episode every LOCKSTEP_STATUS_EVERY, and the status when the
-        controller's match changes."""
-        if self.mode != 'lockstep':
-            return
-        if self._matched() != self._matched_in_status:
-            self.publish_status()  # the controller connected, or left
-        if not self.sim.advancing:
+        and the status of a running episode every LOCKSTEP_STATUS_EVERY."""
+        if self.mode != 'lockstep' or not self.sim.advancing:
             return
         now = time.monotonic()
         if (self._published_at is not None and self._controller_labels is not False
@@ -261,14 +260,19 @@ class SimNode(Node):
             self.episode_states_publisher.publish(
                 self._episode_states.message(self.sim.episode))
 
+    def match_callback(self):
+        if self._matched() != self._matched_in_status:
+            self.publish_status()  # a controller or recorder connected, or left
+
     def _matched(self):
-        """(joint_states readers, command writers) this node is matched with."""
-        return (self.state_publisher.get_subscription_count(),
-                self.command_subscription.get_publisher_count())
+        """The status keys of the readers and writers this node is matched with."""
+        return {STATE_READERS_KEY: self.state_publisher.get_subscription_count(),
+                STATUS_READERS_KEY: self.status_publisher.get_subscription_count(),
+                COMMAND_WRITERS_KEY: self.command_subscription.get_publisher_count()}
 
     def publish_status(self):
         self._status_at = time.monotonic()
-        self._matched_in_status = readers, writers = self._matched()
+        self._matched_in_status = matched = self._matched()
         sim = self.sim
         level = {DIVERGED: DiagnosticStatus.ERROR}.get(sim.status, DiagnosticStatus.OK)
         message = sim.status
@@ -276,7 +280,7 @@ class SimNode(Node):
             message = f'{sim.status}: {sim.reason} at t = {sim.t:g} s'
         values = {STATUS_KEY: sim.status, REASON_KEY: sim.reason, STEP_KEY: str(sim.k),
                   TIME_KEY: repr(sim.t), EPISODE_KEY: str(sim.episode), MODE_KEY: self.mode,
-                  STATE_READERS_KEY: str(readers), COMMAND_WRITERS_KEY: str(writers)}
+                  **{key: str(count) for key, count in matched.items()}}
         self.status_publisher.publish(DiagnosticStatus(
             level=level, name=self.get_fully_qualified_name(), message=message,
             hardware_id='cyl_arm_sim',

@@ -616,7 +616,8 @@ def test_lockstep_sim_status_says_when_its_controller_connects_and_leaves(
         processes, probe, tmp_path, wait_until):
     """sim/status counts the joint_states readers and command writers the sim is matched
     with, and comes again when they change, before any episode: the episode runner waits on
-    it for a worker whose sim and smc are still discovering each other."""
+    it for a worker whose sim and smc are still discovering each other. It counts its own
+    readers too (the probe's), which a recorder waits for."""
     process, _ = start_sim(processes, probe, tmp_path, 'mode:=lockstep', 'autostart:=false',
                            'scenario:=1khz_quick')
     probe.wait_ready(wait_until, process)  # the probe's command writer is matched
@@ -626,6 +627,7 @@ def test_lockstep_sim_status_says_when_its_controller_connects_and_leaves(
         return int(values['joint_states_readers']), int(values['command_writers'])
     assert wait_until(lambda: matched() == (0, 1), REPLY_TIMEOUT), \
         f'sim/status says {matched()} (readers, writers), not the probe\'s writer alone'
+    assert int(probe.status()['status_readers']) >= 1, probe.status()
     probe.subscribe_states()
     assert wait_until(lambda: matched() == (1, 1), REPLY_TIMEOUT), \
         f'sim/status says {matched()} (readers, writers) after the probe subscribed'

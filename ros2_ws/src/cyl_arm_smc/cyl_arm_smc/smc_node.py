@@ -36,6 +36,8 @@ from cyl_arm_sim.interface import CONTROLLER_STATE_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
+from cyl_arm_sim.interface import REFERENCE_READERS_KEY
+from cyl_arm_sim.interface import SLIDING_SURFACE_READERS_KEY
 from cyl_arm_sim.interface import SMC_COMMAND_QOS as COMMAND_QOS
 from cyl_arm_sim.interface import SMC_NODE
 from cyl_arm_sim.interface import SMC_REFERENCE
@@ -44,6 +46,7 @@ from cyl_arm_sim.interface import SMC_STATUS
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
 from cyl_arm_sim.interface import STATE_WRITERS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
+from cyl_arm_sim.interface import TRACKING_ERROR_READERS_KEY
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.spin import run_node
@@ -246,19 +249,24 @@ class SmcNode(Node):
             self._publish_diagnostics(msg.header, out)
 
     def match_callback(self):
-        """smc/status when the joint_states writers or command readers this node is matched
-        with change (interface.py): a worker's episode runner waits for both halves."""
-        matched = (self.state_subscription.get_publisher_count(),
-                   self.command_publisher.get_subscription_count())
+        """smc/status when the readers or writers this node is matched with change
+        (interface.py): a worker's episode runner waits for the loop's half, a recorder for
+        the diagnostics' readers."""
+        matched = {STATE_WRITERS_KEY: self.state_subscription.get_publisher_count(),
+                   COMMAND_READERS_KEY: self.command_publisher.get_subscription_count(),
+                   REFERENCE_READERS_KEY: self.reference_publisher.get_subscription_count(),
+                   TRACKING_ERROR_READERS_KEY: self.error_publisher.get_subscription_count(),
+                   SLIDING_SURFACE_READERS_KEY:
+                       self.surface_publisher.get_subscription_count()}
         if matched == self._matched_in_status:
             return
-        self._matched_in_status = writers, readers = matched
+        self._matched_in_status = matched
         self.status_publisher.publish(DiagnosticStatus(
             level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(),
-            message=f'matched with {writers} state writer(s), {readers} command reader(s)',
+            message=(f'matched with {matched[STATE_WRITERS_KEY]} state writer(s), '
+                     f'{matched[COMMAND_READERS_KEY]} command reader(s)'),
             hardware_id='cyl_arm_smc',
-            values=[KeyValue(key=STATE_WRITERS_KEY, value=str(writers)),
-                    KeyValue(key=COMMAND_READERS_KEY, value=str(readers))]))
+            values=[KeyValue(key=key, value=str(count)) for key, count in matched.items()]))
 
     def _publish_diagnostics(self, header, out):
         self.reference_publisher.publish(JointState(

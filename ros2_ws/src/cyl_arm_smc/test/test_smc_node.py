@@ -593,7 +593,8 @@ def test_an_invalid_start_parameter_or_file_exits_non_zero_with_the_reason(
 
 def test_smc_status_says_when_a_sim_connects_and_leaves(processes, ros_context, wait_until):
     """smc/status counts the joint_states writers and command readers the smc is matched
-    with (the other half of the sim's counts in sim/status), again at every change."""
+    with (the other half of the sim's counts in sim/status), and the readers of its
+    diagnostics (what a recorder waits for), again at every change."""
     namespace = '/smc_test_status'
     smc = processes.start(smc_command(namespace, 'conventional_smc', relayed=False),
                           stdin=subprocess.DEVNULL)
@@ -607,24 +608,32 @@ def test_smc_status_says_when_a_sim_connects_and_leaves(processes, ros_context, 
         if not statuses:
             return None
         values = {kv.key: kv.value for kv in statuses[-1].values}
-        return int(values['joint_states_writers']), int(values['command_readers'])
+        return tuple(int(values[key]) for key in (
+            'joint_states_writers', 'command_readers', 'reference_readers',
+            'tracking_error_readers', 'sliding_surface_readers'))
 
     def spin_until(expected, what):
         def spun():
             executor.spin_once(timeout_sec=0.05)
             assert smc.poll() is None, 'the smc exited'
             return matched() == expected
-        assert wait_until(spun, START_TIMEOUT, interval=0.0), \
-            f'smc/status says {matched()} (writers, readers), not {expected}, {what}'
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), (
+            f'smc/status says {matched()} (state writers, command, reference, error and '
+            f'surface readers), not {expected}, {what}')
     try:
-        spin_until((0, 0), 'before a sim')
+        spin_until((0, 0, 0, 0, 0), 'before a sim')
         states = node.create_publisher(JointState, 'joint_states', STATUS_QOS)
         commands = node.create_subscription(Float64MultiArray, 'effort_controller/commands',
                                             lambda msg: None, COMMAND_QOS)
-        spin_until((1, 1), 'once this node writes states and reads commands')
+        spin_until((1, 1, 0, 0, 0), 'once this node writes states and reads commands')
+        diagnostics = [node.create_subscription(JointState, f'smc/{name}', lambda msg: None,
+                                                COMMAND_QOS)
+                       for name in ('reference', 'tracking_error', 'sliding_surface')]
+        spin_until((1, 1, 1, 1, 1), 'once this node reads the diagnostics too')
         node.destroy_publisher(states)
-        node.destroy_subscription(commands)
-        spin_until((0, 0), 'after this node left')
+        for subscription in (commands, *diagnostics):
+            node.destroy_subscription(subscription)
+        spin_until((0, 0, 0, 0, 0), 'after this node left')
     finally:
         executor.shutdown()
         node.destroy_node()
