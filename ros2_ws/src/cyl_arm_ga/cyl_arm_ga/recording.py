@@ -22,11 +22,14 @@ from std_msgs.msg import Float64MultiArray
 from cyl_arm_bag import qos as qos_format
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import match_counts
+from cyl_arm_sim.interface import READERS_IN_STATUS
 from cyl_arm_sim.interface import RECORDER_QOS
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import SMC_REFERENCE
 from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
+from cyl_arm_sim.interface import STATUS_QOS
 
 
 # What a bag records of each worker (relative to the worker's namespace).
@@ -41,8 +44,7 @@ WORKER_TOPICS = {
 # Volatile: the tap wants what is published from now on, not the last state kept for late
 # joiners; deep enough for a whole 20000-step episode between two drains.
 TAP_QOS = RECORDER_QOS
-MATCH_TIMEOUT = 10.0  # s for every tapped topic to show a publisher
-MATCH_SETTLE = 0.5  # s more, for the publishers' side to match the tap too
+MATCH_TIMEOUT = 10.0  # s for every tapped topic's writer to be matched with the tap
 DRAIN_PERIOD = 0.002  # s between two drains of the drain thread
 
 _tap_numbers = itertools.count(1)
@@ -52,9 +54,9 @@ class WorkerTap:
     """Records the topics of the workers in `namespaces` (and optionally /parameter_events,
     where every gain change shows) into `bag`, a thread-safe BagWriter.
 
-    `open(spin_once, logger)` waits until the publishers are matched, registers the topics
-    with their publishers' QoS and starts recording; then either call `drain()` from the
-    episode loop, or pass `threaded=True` to drain from a thread. `close()` ends it.
+    `open(spin_once, logger)` waits until the tap and the writers are matched, registers
+    the topics with their publishers' QoS and starts recording; then either call `drain()`
+    from the episode loop, or pass `threaded=True` to drain from a thread. `close()` ends it.
     """
 
     def __init__(self, context, bag, namespaces, *, parameter_events=False):
@@ -69,28 +71,52 @@ class WorkerTap:
         self.subscriptions = {topic: self.node.create_subscription(
             message_class, topic, lambda _: None, TAP_QOS, raw=True)
             for topic, message_class in self.topics.items()}
+        # The writers' half of the match, from the workers' latest sim/status and smc/status
+        # (their last word, transient local): each tapped topic's status and count key.
+        self.readers_in_status = {
+            f'{ns.rstrip("/")}/{topic}': (f'{ns.rstrip("/")}/{status}', key)
+            for ns in namespaces for topic, (status, key) in READERS_IN_STATUS.items()}
+        self.status_subscriptions = {topic: self.node.create_subscription(
+            DiagnosticStatus, topic, lambda _: None, STATUS_QOS)
+            for topic in sorted({status for status, _ in self.readers_in_status.values()})}
+        self._counts = {}  # status topic -> its newest match counts
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = None
 
     def matched(self):
-        """True once every topic has a publisher (the tap will then see what follows)."""
+        """True once every topic has a publisher (the tap's half of the match)."""
         return all(s.get_publisher_count() > 0 for s in self.subscriptions.values())
 
-    def open(self, spin_once, logger, *, threaded=False):
-        """Wait (serving the caller's executor with `spin_once(timeout_sec)`) until matched,
-        then record. What came while matching (a transient-local publisher's last sample) is
-        not recorded: the bag holds the episodes run from now on."""
-        deadline = time.monotonic() + MATCH_TIMEOUT
-        while not self.matched() and time.monotonic() < deadline:
+    def unseen(self):
+        """The worker topics whose writer does not yet say it is matched with as many
+        readers as this process's graph knows of, the tap's among them (the writers' half).
+        /parameter_events has no such count; its writers are the same processes, whose
+        discovery of the tap these topics show."""
+        for topic, subscription in self.status_subscriptions.items():
+            with subscription.handle:
+                while (message := subscription.handle.take_message(
+                        DiagnosticStatus, False)) is not None:
+                    self._counts.setdefault(topic, {}).update(match_counts(message[0]))
+        return [topic for topic, (status, key) in self.readers_in_status.items()
+                if self._counts.get(status, {}).get(key, 0)
+                < self.node.count_subscribers(topic)]
+
+    def open(self, spin_once, logger, *, threaded=False, timeout=MATCH_TIMEOUT):
+        """Wait (serving the caller's executor with `spin_once(timeout_sec)`) until both
+        halves are matched, then record: a writer sends a volatile reader only what it
+        writes after it knows the reader. What came while matching (a transient-local
+        publisher's last sample) is not recorded: the bag holds the episodes from now on."""
+        deadline = time.monotonic() + timeout
+        while ((not self.matched() or self.unseen())
+               and time.monotonic() < deadline):
             spin_once(timeout_sec=0.05)
         if not self.matched():
             logger.warning('recording: not every worker topic has a publisher')
-        # Matching is not symmetric in time: give the publishers' side a moment too, so that
-        # the first states of the next episode are not sent before they know the tap.
-        settle = time.monotonic() + MATCH_SETTLE
-        while time.monotonic() < settle:
-            spin_once(timeout_sec=0.05)
+        elif unseen := self.unseen():
+            logger.warning(f'recording: the writers of {", ".join(unseen)} did not say they '
+                           f'see the recorder within {timeout:g} s; their first messages '
+                           f'may be missing')
         self._take_all(lambda topic, raw, info: None)
         for topic, message_class in self.topics.items():
             self._register(topic, message_class)

@@ -1,0 +1,108 @@
+"""The WorkerTap starts recording only once both halves of every match are made: it sees each
+worker topic's writer, and each writer says (in sim/status or smc/status) that it sees as
+many readers as the tap's graph holds, the tap's own among them. A reader that sees a writer
+says nothing of the writer seeing it, and a volatile reader gets only what is written after
+the writer knows it (a recording that trusted its own side held 3 of an episode's 251 states
+on a starved machine)."""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+import pytest
+import rclpy
+
+from cyl_arm_bag import BagWriter
+from cyl_arm_ga.recording import WORKER_TOPICS
+from cyl_arm_ga.recording import WorkerTap
+from cyl_arm_ga.workers import Worker
+from cyl_arm_sim.interface import READERS_IN_STATUS
+from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import SMC_STATUS
+from cyl_arm_sim.interface import STATUS_QOS
+
+
+START_TIMEOUT = 60.0  # s: the first start after a build compiles the numba kernels
+
+
+class Warnings:
+    """A logger that keeps what it is told to warn."""
+
+    def __init__(self):
+        self.texts = []
+
+    def warning(self, text):
+        self.texts.append(text)
+
+
+def sleep_spin(timeout_sec):
+    """What the tap's caller would spin; here there is no executor to serve."""
+    time.sleep(timeout_sec)
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_a_tap_on_a_real_worker_opens_once_its_writers_see_it(ros_context, tmp_path, mode):
+    """Both nodes count the readers of everything the tap records, in both modes: the tap
+    opens without a warning, and then every writer's count includes the tap's reader."""
+    namespace = f'/tap_{mode}'
+    worker = Worker(namespace, '1khz_quick', mode=mode).start()
+    bag = BagWriter(tmp_path / 'bag')
+    tap = WorkerTap(ros_context, bag, [namespace])
+    logger = Warnings()
+    try:
+        tap.open(sleep_spin, logger, timeout=START_TIMEOUT)
+        assert worker.alive(), 'the sim or the smc exited'
+        assert logger.texts == [], logger.texts
+        assert tap.unseen() == []
+        for status, key in READERS_IN_STATUS.values():
+            count = tap._counts[f'{namespace}/{status}'][key]
+            assert count >= 1, f'{namespace}/{status} says {key} {count}'
+    finally:
+        tap.close()
+        bag.close()
+        worker.stop()
+
+
+def test_a_tap_waits_for_writers_that_do_not_see_it_and_names_them(ros_context, tmp_path):
+    """A worker whose statuses say its writers see no reader: the tap sees every writer at
+    once, yet waits its whole timeout and names each topic whose first messages it may miss.
+    The same worker saying its writers see the tap: the tap opens without a word."""
+    namespace = '/tap_fake'
+    writers_context = rclpy.Context()
+    rclpy.init(context=writers_context)
+    node = rclpy.create_node('fake_worker', namespace=namespace, context=writers_context)
+    publishers = [node.create_publisher(message_class, name, STATUS_QOS)
+                  for name, message_class in WORKER_TOPICS.items() if name != SIM_STATUS]
+    statuses = {name: node.create_publisher(DiagnosticStatus, name, STATUS_QOS)
+                for name in (SIM_STATUS, SMC_STATUS)}
+
+    def say_readers(count):
+        for name, publisher in statuses.items():
+            publisher.publish(DiagnosticStatus(name=name, values=[
+                KeyValue(key=key, value=str(count))
+                for status, key in READERS_IN_STATUS.values() if status == name]))
+    bags = []
+    try:
+        say_readers(0)
+        for count, expect_warning in ((0, True), (100, False)):
+            say_readers(count)
+            bags.append(BagWriter(tmp_path / f'bag_{count}'))
+            tap = WorkerTap(ros_context, bags[-1], [namespace])
+            logger = Warnings()
+            try:
+                tap.open(sleep_spin, logger, timeout=3.0)
+            finally:
+                tap.close()
+            if expect_warning:
+                assert len(logger.texts) == 1, logger.texts
+                for topic in READERS_IN_STATUS:
+                    assert f'{namespace}/{topic}' in logger.texts[0], logger.texts[0]
+                assert 'did not say they see the recorder within 3 s' in logger.texts[0]
+            else:
+                assert logger.texts == [], logger.texts
+    finally:
+        for bag in bags:
+            bag.close()
+        del publishers
+        node.destroy_node()
+        rclpy.try_shutdown(context=writers_context)
