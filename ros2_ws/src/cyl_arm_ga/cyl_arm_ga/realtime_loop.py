@@ -22,10 +22,14 @@ from cyl_arm_sim.interface import answered_stamp
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import LOOP_MATCH_KEYS
+from cyl_arm_sim.interface import match_counts
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import SMC_STATUS
 from cyl_arm_sim.interface import STATUS_KEY
+from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STATUS_READER_QOS
 from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.simulator import DIVERGED
@@ -33,7 +37,6 @@ from cyl_arm_sim.simulator import READY
 
 
 START_TIMEOUT = 60.0  # s: the first start compiles the numba kernels if not cached
-SETTLE = 1.0          # s after the graph is wired, for the sim and smc to see each other
 TAIL = 1.0            # s of wall time past the duration (the sim keeps the wall clock)
 
 
@@ -51,6 +54,13 @@ class _Loop:
         self.statuses = []
         self.node.create_subscription(DiagnosticStatus, f'{self.ns}/{SIM_STATUS}',
                                       self.statuses.append, STATUS_READER_QOS)
+        # What the sim and the smc last said they are matched with (their latest status),
+        # and the sim's episode then (a status at a match change repeats it).
+        self.matched = {}
+        self.episode_seen = -1
+        for topic in (SIM_STATUS, SMC_STATUS):
+            self.node.create_subscription(DiagnosticStatus, f'{self.ns}/{topic}',
+                                          self._latest_status, STATUS_QOS)
         self.worker = Worker(namespace, scenario.name, mode='realtime',
                              params_file=params_file).start()
 
@@ -62,18 +72,21 @@ class _Loop:
             self.executor.spin_once(timeout_sec=0.05)
         return condition()
 
+    def _latest_status(self, msg):
+        self.matched.update(match_counts(msg))
+        episode = _values(msg).get(EPISODE_KEY, '')
+        if episode.isdigit():
+            self.episode_seen = max(self.episode_seen, int(episode))
+
     def connected(self):
-        node, ns = self.node, self.ns
+        """The reset is served and the sim and the smc each say they see the other."""
         return (self.reset_client.service_is_ready()
-                and node.count_publishers(f'{ns}/{COMMANDS}') >= 1
-                and node.count_subscribers(f'{ns}/{COMMANDS}') >= 1
-                and node.count_publishers(f'{ns}/{JOINT_STATES}') >= 1
-                and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 1)
+                and all(self.matched.get(key, 0) >= 1 for key in LOOP_MATCH_KEYS))
 
     def reset(self):
         """Reset the sim; returns the number of the episode it started, as `sim/status`
         announces it (the status of step 0 that the reset publishes)."""
-        before = self.announced()
+        before = max(self.announced(), self.episode_seen)
         future = self.reset_client.call_async(Trigger.Request())
         if not self.spin_until(lambda: future.done() and self.announced() > before,
                                START_TIMEOUT):
@@ -138,7 +151,6 @@ def run_loop(params_file, scenario, duration, bag_path, namespace):
         if not loop.spin_until(loop.connected, START_TIMEOUT):
             raise RuntimeError(f'the sim and smc of {namespace} did not connect within '
                                f'{START_TIMEOUT:g} s')
-        loop.spin_until(lambda: False, SETTLE)
         tap = WorkerTap(context, bag, [namespace])
         tap.open(loop.executor.spin_once, loop.node.get_logger(), threaded=True)
         started = time.monotonic()
