@@ -13,7 +13,9 @@ links, since the "hosts" share one kernel). Each worker host runs the `worker` e
 import json
 import os
 import shutil
+import signal
 import subprocess
+import time
 
 import pytest
 
@@ -70,6 +72,23 @@ class Hosts:
         """Pull the host's cable: its link down, on its side."""
         ip('-n', host, 'link', 'set', 'eth0', 'down')
 
+    def end_processes(self, timeout=10.0):
+        """SIGKILL whatever still runs inside the hosts (a worker's sim and smc are in
+        sessions of their own, which ending the worker's group does not reach: an smc once
+        outlived the test by an hour); returns the pids that did not end within `timeout`."""
+        deadline = time.monotonic() + timeout
+        while True:
+            pids = {int(pid) for host in self.created
+                    for pid in ip('netns', 'pids', host, check=False).stdout.split()}
+            if not pids or time.monotonic() > deadline:
+                return sorted(pids)
+            for pid in pids:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            time.sleep(0.1)
+
     def remove(self):
         for host in reversed(self.created):
             ip('netns', 'del', host, check=False)
@@ -102,7 +121,9 @@ def hosts(processes):
         yield network
     finally:
         processes.stop_all()  # nothing may keep a namespace alive once it is deleted
+        survivors = network.end_processes()
         network.remove()
+    assert not survivors, f'processes {survivors} still ran inside the hosts after SIGKILL'
 
 
 def start_worker(processes, hosts, host, namespace, log_dir):
