@@ -62,8 +62,17 @@ def run_node(name, make_node, args=None, hint=''):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:
+        if node is None and not rclpy.ok():
+            return  # Ctrl-C or SIGTERM while the node was being made (see below)
         print(f'{name}: invalid parameters{hint}: {error}', file=sys.stderr)
         sys.exit(1)
+    except Exception:
+        # Ctrl-C or SIGTERM while the node was being made (the smc loads its compiled law
+        # then): rclpy's handler shut the context down, so what the node creates next fails.
+        # That is a stop as asked, not an error to print a traceback for.
+        if node is None and not rclpy.ok():
+            return
+        raise
     finally:
         if node is not None:
             node.destroy_node()
