@@ -5,6 +5,7 @@ until the daemon's graph holds all of them; from then on every command must be r
 first time: no test asks again.
 """
 
+import math
 import os
 import re
 import signal
@@ -22,6 +23,7 @@ NS = '/live'
 START_TIMEOUT = 120.0  # the first start after a build compiles the numba kernels
 COMMAND_TIMEOUT = 60.0
 LOST_NOTICE = 'A message was lost!!!'
+PRINTED_HALF = 0.0005  # s: half the last digit of hz's min and max
 NODES = [f'{NS}/sim', f'{NS}/smc']
 TOPICS = ['/live/effort_controller/commands', '/live/joint_states', '/live/sim/status',
           '/live/smc/reference', '/live/smc/sliding_surface', '/live/smc/status',
@@ -192,10 +194,14 @@ def test_hz_reports_the_realtime_rate(live_system):
     assert len(reports) == 2, ''.join(lines)
     # The rate is what hz's own subscription received over wall time (the sim's rate is
     # checked over simulated-time stamps in test_sim_node): the mean of the window's
-    # intervals lies between its shortest and its longest.
+    # intervals lies between its shortest and its longest, which hz prints to the
+    # millisecond as ros2cli does (each stands for ± 0.5 ms: a fresh-clone run saw a rate of
+    # 1000.902 with both printed as 0.001 s), and its rate to the thousandth.
     for rate, shortest, longest, window in reports:
         assert 0 < window <= 500
-        assert 1.0 / max(longest, 1e-3) <= rate * 1.0005 and rate <= 1.0005 / max(shortest, 1e-9)
+        fastest = 1.0 / (shortest - PRINTED_HALF) if shortest > PRINTED_HALF else math.inf
+        slowest = 1.0 / (longest + PRINTED_HALF)
+        assert slowest <= rate + 0.0005 and rate - 0.0005 <= fastest, reports
 
 
 def test_param_set_refused_keeps_the_old_value(live_system):
