@@ -124,6 +124,7 @@ def test_every_fresh_graph_command_sees_the_live_system_through_the_daemon(live_
 
 
 NO_DAEMON_BATCH = 10  # processes at once: the discovery spins overlap, the loop stays short
+FAST_DDS_LOG = re.compile(r'\[[A-Z_]+ (Error|Warning|Info)\]')  # `[RTPS_TRANSPORT_SHM Error] ...`
 
 
 def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
@@ -136,10 +137,19 @@ def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
                      for _ in range(NO_DAEMON_BATCH)]
             outputs += [p.communicate(timeout=COMMAND_TIMEOUT)[0].splitlines() for p in batch]
+        # Fast DDS logs to stdout by default (its StdoutConsumer): ten participants starting
+        # at once can print a transport error line there, with the real ros2cli too.
+        logged = [[line for line in lines if FAST_DDS_LOG.search(line)] for lines in outputs]
+        outputs = [[line for line in lines if not FAST_DDS_LOG.search(line)]
+                   for lines in outputs]
         # a miss leaves out what discovery did not show in time; it never invents anything
-        assert all(set(lines) <= set(expected) for lines in outputs), outputs
+        invented = [sorted(set(lines) - set(expected)) for lines in outputs]
+        assert not any(invented), (f'ros2 {" ".join(command)} --no-daemon printed what is '
+                                   f'not in the graph: {[i for i in invented if i]}')
         missed = sum(lines != expected for lines in outputs)
-        report.append(f'ros2 {" ".join(command)} --no-daemon: {missed} of {count} missed')
+        noisy = sum(bool(lines) for lines in logged)
+        report.append(f'ros2 {" ".join(command)} --no-daemon: {missed} of {count} missed'
+                      + (f' ({noisy} printed Fast DDS log lines: {logged})' if noisy else ''))
     record_property('measured', '\n'.join(report))  # printed at the end of the session
 
 
