@@ -18,14 +18,14 @@ class EpisodeStates:
     def __len__(self):
         return len(self.rows)
 
-    def keep(self, stamp_ns, state):
-        """Keep a published JointState; its episode starts over at stamp 0."""
+    def keep(self, stamp_ns, position, velocity, effort):
+        """Keep a published state; its episode starts over at stamp 0."""
         rows = self.rows
         if rows and rows[-1][0] == stamp_ns:
             return  # the same state published again
         if stamp_ns == 0:
             rows.clear()
-        rows.append((float(stamp_ns), *state.position, *state.velocity, *state.effort))
+        rows.append((float(stamp_ns), *position, *velocity, *effort))
 
     def message(self, episode):
         width = len(EPISODE_STATE_COLUMNS)

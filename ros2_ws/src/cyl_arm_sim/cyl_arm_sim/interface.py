@@ -26,8 +26,14 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
+from cyl_arm_sim.wire import JointStateWire
+
 
 JOINT_NAMES = ['theta1', 'q2', 'q3']
+# joint_states as the sim writes it (position, velocity, effort of each joint, no frame_id),
+# and the smc's diagnostics (positions only), as CDR bytes (cyl_arm_sim.wire)
+STATE_WIRE = JointStateWire(JOINT_NAMES)
+DIAGNOSTICS_WIRE = JointStateWire(JOINT_NAMES, fields=('position',))
 
 # Topics and services of a worker.
 JOINT_STATES = 'joint_states'                  # sensor_msgs/JointState, sim -> smc
@@ -133,8 +139,13 @@ def episode_of_states(message):
 def answered_stamp(command):
     """The state stamp (ns) a command answers, if its sender says so (`command_label`);
     commands without it are taken as they come (None)."""
-    if command.layout.dim:
-        _, at, stamp = command.layout.dim[0].label.rpartition('@')
+    return stamp_in_label(command.layout.dim[0].label if command.layout.dim else None)
+
+
+def stamp_in_label(label):
+    """The stamp (ns) a command's first layout label names (None: it names none)."""
+    if label:
+        _, at, stamp = label.rpartition('@')
         if at and stamp.isdigit():
             return int(stamp)
     return None

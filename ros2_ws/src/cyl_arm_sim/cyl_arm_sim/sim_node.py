@@ -17,29 +17,31 @@ states in one message on `sim/episode_states` when it ends;
 (`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
 a history of 0.1 s at 1 kHz). In both modes `sim/status` is published again when a reader
 or writer of the sim's topics connects or leaves. Names, QoS and status keys:
-cyl_arm_sim.interface.
+cyl_arm_sim.interface. `joint_states` and the commands travel as the CDR bytes
+cyl_arm_sim.wire packs and reads (rclpy's message objects cost a lockstep step more than
+the rest of its work); a command in another layout is read by rclpy's deserializer.
 """
 
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from cyl_arm_sim.episode_states import EpisodeStates
-from cyl_arm_sim.interface import answered_stamp
 from cyl_arm_sim.interface import COMMAND_QOS
 from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
-from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
 from cyl_arm_sim.interface import MODE_KEY
@@ -48,8 +50,10 @@ from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
 from cyl_arm_sim.interface import SIM_STATUS
+from cyl_arm_sim.interface import stamp_in_label
 from cyl_arm_sim.interface import STATE_QOS
 from cyl_arm_sim.interface import STATE_READERS_KEY
+from cyl_arm_sim.interface import STATE_WIRE
 from cyl_arm_sim.interface import STATUS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STATUS_READERS_KEY
@@ -61,6 +65,7 @@ from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import DONE
 from cyl_arm_sim.simulator import Simulator
 from cyl_arm_sim.spin import run_node
+from cyl_arm_sim.wire import unpack_float64_array
 
 
 # The fastest a Python timer usually keeps; shorter control periods are caught up per tick.
@@ -108,7 +113,7 @@ class SimNode(Node):
         if self.get_parameter('publish_clock').value:
             self.clock_publisher = self.create_publisher(Clock, '/clock', 10)
         self.command_subscription = self.create_subscription(
-            Float64MultiArray, COMMANDS, self.command_callback, COMMAND_QOS)
+            Float64MultiArray, COMMANDS, self.command_callback, COMMAND_QOS, raw=True)
         self.reset_service = self.create_service(Trigger, SIM_RESET, self.reset_callback)
         self.latest_command = [0.0, 0.0, 0.0]
         self.resend_timer = self.create_timer(LOCKSTEP_RESEND_AFTER / 2, self.resend_callback)
@@ -186,8 +191,13 @@ class SimNode(Node):
             self.publish_state()
         self.publish_status()
 
-    def command_callback(self, msg):
-        command = list(msg.data)
+    def command_callback(self, data):
+        read = read_command(data)
+        if read is None:
+            self._warn_throttled(f'refused a command of {len(data)} bytes that is no '
+                                 'std_msgs/Float64MultiArray; the plant does not move')
+            return
+        command, label = read
         if len(command) != 3 or not all(math.isfinite(v) for v in command):
             self._warn_throttled(f'refused command {command}: need 3 finite efforts '
                                  f'(theta1 N·m, q2 N, q3 N); the plant does not move')
@@ -195,7 +205,7 @@ class SimNode(Node):
         self.latest_command = command
         if self.mode != 'lockstep' or not self.sim.advancing:
             return
-        answered = answered_stamp(msg)
+        answered = stamp_in_label(label)
         self._controller_labels = answered is not None
         if answered is not None and answered != self.sim.stamp_ns:
             return  # the answer to an older state (e.g. a late controller's first answers)
@@ -239,20 +249,16 @@ class SimNode(Node):
 
     # -- publishing -------------------------------------------------------------------------
     def publish_state(self):
-        msg = JointState()
         stamp_ns = self.sim.stamp_ns
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        msg.name = JOINT_NAMES
-        x = self.sim.x
-        msg.position = [float(x[0]), float(x[1]), float(x[2])]
-        msg.velocity = [float(x[3]), float(x[4]), float(x[5])]
-        msg.effort = [float(v) for v in self.sim.tau]
-        self.state_publisher.publish(msg)
+        x = self.sim.x.tolist()
+        position, velocity, effort = x[:3], x[3:], self.sim.tau.tolist()
+        self.state_publisher.publish(STATE_WIRE.pack(stamp_ns, position, velocity, effort))
         self._published_at = time.monotonic()
         if self.mode == 'lockstep' and self.sim.config.steps:  # not an endless episode
-            self._episode_states.keep(stamp_ns, msg)
+            self._episode_states.keep(stamp_ns, position, velocity, effort)
         if self.clock_publisher is not None:
-            self.clock_publisher.publish(Clock(clock=msg.header.stamp))
+            sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+            self.clock_publisher.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
 
     def publish_episode_states(self):
         """Lockstep: the episode's states, one message (interface.py), at its end."""
@@ -298,6 +304,19 @@ class SimNode(Node):
         if now - self._last_warning >= 1.0:
             self._last_warning = now
             self.get_logger().warning(text)
+
+
+def read_command(data):
+    """(efforts, label of the layout's first dimension or None) of a command's CDR, or
+    None if it is not a Float64MultiArray."""
+    read = unpack_float64_array(data)
+    if read is not None:
+        return list(read[0]), read[1]
+    try:  # another encoding (big endian, XCDR2, ...): rclpy's deserializer reads it
+        msg = deserialize_message(data, Float64MultiArray)
+    except Exception:  # rclpy raises its own types for bytes it cannot read
+        return None
+    return list(msg.data), (msg.layout.dim[0].label if msg.layout.dim else None)
 
 
 def main(args=None):

@@ -11,6 +11,11 @@ Time is the JointState stamp (simulated time), so the node works in lockstep and
 a stamp that goes back (an episode reset) clears the controller's memory (the ṡ estimate).
 Gains are parameters; a set of them changed in one atomic call is applied whole, between two
 control steps, and an invalid value is refused with the reason, keeping the last valid gains.
+
+The states, the commands and the diagnostics travel as the CDR bytes cyl_arm_sim.wire packs
+and reads (rclpy's message objects cost a lockstep step more than the rest of its work); a
+state in another layout (another joint order, a frame_id, ...) is read by rclpy's
+deserializer.
 """
 
 import math
@@ -25,14 +30,15 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from std_msgs.msg import MultiArrayDimension
 
-from cyl_arm_sim.interface import COMMAND_LABEL_PREFIX
+from cyl_arm_sim.interface import command_label
 from cyl_arm_sim.interface import COMMAND_READERS_KEY
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import CONTROLLER_STATE_QOS
+from cyl_arm_sim.interface import DIAGNOSTICS_WIRE
 from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
@@ -44,12 +50,15 @@ from cyl_arm_sim.interface import SMC_REFERENCE
 from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
 from cyl_arm_sim.interface import SMC_STATUS
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
+from cyl_arm_sim.interface import STATE_WIRE
 from cyl_arm_sim.interface import STATE_WRITERS_KEY
 from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import TRACKING_ERROR_READERS_KEY
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.spin import run_node
+from cyl_arm_sim.wire import JointStateWire
+from cyl_arm_sim.wire import pack_float64_array
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import ERROR
@@ -200,34 +209,26 @@ class SmcNode(Node):
         self.state_subscription = self.create_subscription(
             JointState, JOINT_STATES, self.joint_state_callback,
             CONTROLLER_STATE_QOS[durability], event_callbacks=SubscriptionEventCallbacks(
-                incompatible_qos=self.state_qos_incompatible_callback))
+                incompatible_qos=self.state_qos_incompatible_callback), raw=True)
 
     def state_qos_incompatible_callback(self, _event):
         if self.state_subscription.qos_profile.durability != DurabilityPolicy.VOLATILE:
             self._subscribe_states(DurabilityPolicy.VOLATILE)
 
-    def joint_state_callback(self, msg):
+    def joint_state_callback(self, data):
         x = self._state
-        if list(msg.name) == JOINT_NAMES:
-            order = (0, 1, 2)
+        read = STATE_WIRE.unpack(data)
+        if read is not None:  # the sim's own layout
+            stamp_ns, (x[:3], x[3:], _) = read
+            frame_id = ''
         else:
-            try:
-                order = tuple(msg.name.index(name) for name in JOINT_NAMES)
-            except ValueError:
-                self._warn_throttled(f'joint_states lacks one of {JOINT_NAMES}: {msg.name}')
+            read = self._read_foreign_state(data, x)
+            if read is None:
                 return
-        try:
-            for i, j in enumerate(order):
-                x[i] = msg.position[j]
-                x[3 + i] = msg.velocity[j]
-        except IndexError:
-            self._warn_throttled('joint_states needs position and velocity for every joint')
-            return
+            stamp_ns, frame_id = read
         if not all(math.isfinite(v) for v in x):
             self._warn_throttled(f'ignored a non-finite joint state {list(x)}')
             return
-        stamp = msg.header.stamp
-        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         key = (stamp_ns, tuple(x))
         if self._answered is not None and self._answered[0] == key:
             # a lockstep sim resent a state whose command did not reach it: the same answer,
@@ -240,13 +241,35 @@ class SmcNode(Node):
         control(t, x, c.genes, c.settings, c.reference, c.nominal, self.memory, out)
         # The layout says which state this answers (ros2_control ignores the layout); the sim
         # applies a lockstep command only to that state.
-        command = Float64MultiArray(data=out[TAU].tolist())
-        command.layout.dim = [MultiArrayDimension(
-            label=f'{COMMAND_LABEL_PREFIX}{stamp_ns}', size=3, stride=3)]
+        command = pack_float64_array(out[TAU].tolist(), command_label(stamp_ns))
         self.command_publisher.publish(command)
         self._answered = (key, command)
         if c.publish_diagnostics:
-            self._publish_diagnostics(msg.header, out)
+            self._publish_diagnostics(stamp_ns, frame_id, out)
+
+    def _read_foreign_state(self, data, x):
+        """(stamp ns, frame_id) of a JointState in a layout of another writer's, its
+        positions and velocities put into `x` in JOINT_NAMES order; None if unusable."""
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception:  # rclpy raises its own types for bytes it cannot read
+            self._warn_throttled(f'ignored {len(data)} bytes on joint_states that are no '
+                                 'sensor_msgs/JointState')
+            return None
+        try:
+            order = [msg.name.index(name) for name in JOINT_NAMES]
+        except ValueError:
+            self._warn_throttled(f'joint_states lacks one of {JOINT_NAMES}: {msg.name}')
+            return None
+        try:
+            for i, j in enumerate(order):
+                x[i] = msg.position[j]
+                x[3 + i] = msg.velocity[j]
+        except IndexError:
+            self._warn_throttled('joint_states needs position and velocity for every joint')
+            return None
+        stamp = msg.header.stamp
+        return stamp.sec * 1_000_000_000 + stamp.nanosec, msg.header.frame_id
 
     def match_callback(self):
         """smc/status when the readers or writers this node is matched with change
@@ -268,13 +291,13 @@ class SmcNode(Node):
             hardware_id='cyl_arm_smc',
             values=[KeyValue(key=key, value=str(count)) for key, count in matched.items()]))
 
-    def _publish_diagnostics(self, header, out):
-        self.reference_publisher.publish(JointState(
-            header=header, name=JOINT_NAMES, position=out[REFERENCE].tolist()))
-        self.error_publisher.publish(JointState(
-            header=header, name=JOINT_NAMES, position=out[ERROR].tolist()))
-        self.surface_publisher.publish(JointState(
-            header=header, name=JOINT_NAMES, position=out[SURFACE].tolist()))
+    def _publish_diagnostics(self, stamp_ns, frame_id, out):
+        """The state's stamp and frame_id, the joint names, the values as positions."""
+        wire = (DIAGNOSTICS_WIRE if frame_id == ''
+                else JointStateWire(JOINT_NAMES, fields=('position',), frame_id=frame_id))
+        self.reference_publisher.publish(wire.pack(stamp_ns, out[REFERENCE].tolist()))
+        self.error_publisher.publish(wire.pack(stamp_ns, out[ERROR].tolist()))
+        self.surface_publisher.publish(wire.pack(stamp_ns, out[SURFACE].tolist()))
 
     def _warn_throttled(self, text):
         now = time.monotonic()

@@ -26,6 +26,7 @@ from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Log
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -634,6 +635,78 @@ def test_smc_status_says_when_a_sim_connects_and_leaves(processes, ros_context, 
         for subscription in (commands, *diagnostics):
             node.destroy_subscription(subscription)
         spin_until((0, 0, 0, 0, 0), 'after this node left')
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_a_state_in_another_writer_s_layout_is_read_by_joint_name(processes, ros_context,
+                                                                   wait_until):
+    """The smc reads the sim's own layout without rclpy's deserializer (cyl_arm_sim.wire);
+    a JointState in any other layout (another joint order, a frame_id, no efforts) is read
+    by name all the same, its diagnostics keep its frame_id, and one that lacks a joint is
+    refused with a warning and not answered."""
+    namespace = '/smc_test_foreign'
+    smc = processes.start(smc_command(namespace, 'conventional_smc', relayed=False),
+                          stdin=subprocess.DEVNULL)
+    node = rclpy.create_node('foreign_sim', namespace=namespace, context=ros_context)
+    commands, references, warnings = [], [], []
+    states = node.create_publisher(JointState, 'joint_states', STATE_QOS)
+    node.create_subscription(Float64MultiArray, 'effort_controller/commands',
+                             commands.append, COMMAND_QOS)
+    node.create_subscription(JointState, 'smc/reference', references.append, LIVE_QOS)
+    node.create_subscription(Log, '/rosout', lambda log: warnings.append(log.msg)
+                             if log.name.endswith('smc') and log.level >= Log.WARN else None,
+                             STATUS_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+
+    def answers(stamp):
+        return [c for c in commands if answered_stamp(c) == stamp]
+
+    def send_until(state, arrived, what):
+        """Publish `state` (again each second: the first answer can be lost while the
+        smc's writer is still matching this node's reader) until `arrived()`."""
+        last = -math.inf
+
+        def spun():
+            nonlocal last
+            assert smc.poll() is None, 'the smc exited'
+            if time.monotonic() - last > 1.0:
+                states.publish(state)
+                last = time.monotonic()
+            executor.spin_once(timeout_sec=0.05)
+            return arrived()
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), f'{what} did not arrive'
+
+    def joint_state(stamp, names, position, velocity, frame_id=''):
+        state = JointState(name=names, position=position, velocity=velocity)
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(stamp, 10**9)
+        state.header.frame_id = frame_id
+        return state
+
+    ordered = joint_state(1_000_000, JOINT_NAMES, [0.3, -0.2, 0.1], [1.0, 2.0, -3.0])
+    reordered = joint_state(1_000_000, ['q3', 'theta1', 'q2'], [0.1, 0.3, -0.2],
+                            [-3.0, 1.0, 2.0], frame_id='base_link')
+    try:
+        send_until(reordered, lambda: answers(1_000_000) and references,
+                   'the answer to a state with its joints in another order and its diagnostics')
+        out = Offline(CONVENTIONAL).step(ordered)
+        assert_bitwise_equal(answers(1_000_000)[0].data, out[TAU])
+        assert references[0].header == reordered.header  # the state's stamp and frame_id
+        assert list(references[0].name) == JOINT_NAMES
+        assert_bitwise_equal(references[0].position, out[REFERENCE])
+
+        lacking = joint_state(2_000_000, ['theta1', 'q3'], [0.3, 0.1], [1.0, -3.0])
+        send_until(lacking, lambda: any('lacks one of' in text for text in warnings),
+                   "the smc's warning about a state that lacks a joint")
+        # the sim's own layout, from an rclpy publisher: the bytes cyl_arm_sim.wire reads
+        in_order = joint_state(3_000_000, JOINT_NAMES, [0.3, -0.2, 0.1], [1.0, 2.0, -3.0])
+        in_order.effort = [0.0, 0.0, 0.0]
+        send_until(in_order, lambda: answers(3_000_000), 'the answer to the next state')
+        assert not answers(2_000_000), 'a state that lacks a joint was answered'
+        assert_bitwise_equal(answers(3_000_000)[0].data,
+                             Offline(CONVENTIONAL).step(in_order)[TAU])
     finally:
         executor.shutdown()
         node.destroy_node()
