@@ -14,6 +14,12 @@ std_msgs/Float64MultiArray of three values back; `--messages float64` sends a
 Float64MultiArray both ways. Reliable QoS, depth 10, volatile, default nodes: the plainest
 form, none of the nodes' own QoS choices. `ping` prints one JSON line: the round-trip time in
 microseconds of each repeat (`count` exchanges after `warmup` untimed ones).
+
+`--wire objects` (the default) publishes and receives rclpy message objects; `--wire raw`
+sends the same two messages as CDR bytes packed once (cyl_arm_sim.wire, the bytes the
+lockstep nodes send: the JointState as the sim writes it, the command with its stamp
+label) and subscribes raw, nobody reading what arrives: the transport alone, the limit of
+any loop that exchanges these two messages over rclpy.
 """
 
 import argparse
@@ -30,15 +36,29 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from cyl_arm_sim.interface import command_label
+from cyl_arm_sim.interface import STATE_WIRE
+from cyl_arm_sim.wire import pack_float64_array
+
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 PING_TYPES = {'lockstep': JointState, 'float64': Float64MultiArray}
 
 
-def ping_message(messages):
+def ping_message(messages, wire):
+    if wire == 'raw':
+        if messages == 'lockstep':
+            return STATE_WIRE.pack(0, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3)
+        return pong_message(wire)
     if messages == 'lockstep':
         return JointState(name=['theta1', 'q2', 'q3'], position=[0.0] * 3, velocity=[0.0] * 3,
                           effort=[0.0] * 3)
+    return Float64MultiArray(data=[0.0] * 3)
+
+
+def pong_message(wire):
+    if wire == 'raw':
+        return pack_float64_array((0.0,) * 3, command_label(0))
     return Float64MultiArray(data=[0.0] * 3)
 
 
@@ -50,23 +70,23 @@ def make_executor(name, context):
 
 
 class Pong:
-    def __init__(self, node, messages):
+    def __init__(self, node, messages, wire):
         self.publisher = node.create_publisher(Float64MultiArray, 'bench/pong', QOS)
         self.subscription = node.create_subscription(
-            PING_TYPES[messages], 'bench/ping', self.ping_callback, QOS)
-        self.answer = Float64MultiArray(data=[0.0] * 3)
+            PING_TYPES[messages], 'bench/ping', self.ping_callback, QOS, raw=wire == 'raw')
+        self.answer = pong_message(wire)
 
     def ping_callback(self, msg):
         self.publisher.publish(self.answer)
 
 
 class Ping:
-    def __init__(self, node, messages):
+    def __init__(self, node, messages, wire):
         self.node = node
         self.publisher = node.create_publisher(PING_TYPES[messages], 'bench/ping', QOS)
         self.subscription = node.create_subscription(
-            Float64MultiArray, 'bench/pong', self.pong_callback, QOS)
-        self.message = ping_message(messages)
+            Float64MultiArray, 'bench/pong', self.pong_callback, QOS, raw=wire == 'raw')
+        self.message = ping_message(messages, wire)
         self.left = 0
         self.done = None
 
@@ -103,6 +123,8 @@ def main(argv=None):
                         help='rounds to time; 0: one round per line read on stdin')
     parser.add_argument('--messages', choices=tuple(PING_TYPES), default='lockstep',
                         help='lockstep: JointState out, Float64MultiArray back (the step)')
+    parser.add_argument('--wire', choices=('objects', 'raw'), default='objects',
+                        help='objects: rclpy messages; raw: CDR bytes, subscriptions raw')
     parser.add_argument('--namespace', default='/', help='of the node and its topics')
     parser.add_argument('--match-timeout', type=float, default=30.0)
     args = parser.parse_args(argv)
@@ -110,7 +132,8 @@ def main(argv=None):
     rclpy.init()
     node = rclpy.create_node(f'bench_{args.role}', namespace=args.namespace)
     # Every entity exists before the node is added (the EventsExecutor only sees those).
-    role = Pong(node, args.messages) if args.role == 'pong' else Ping(node, args.messages)
+    make_role = Pong if args.role == 'pong' else Ping
+    role = make_role(node, args.messages, args.wire)
     executor = make_executor(args.executor, node.context)
     executor.add_node(node)
     try:
@@ -135,7 +158,8 @@ def main(argv=None):
         if args.repeats > 0:
             round_trips = [ping.exchange(executor, args.count) * 1e6
                            for _ in range(args.repeats)]
-            print(json.dumps({'executor': args.executor, 'count': args.count,
+            print(json.dumps({'executor': args.executor, 'wire': args.wire,
+                              'count': args.count,
                               'round_trip_us': round_trips}), flush=True)
             return 0
         # --repeats 0: one round per line on stdin (so that a caller can interleave rounds

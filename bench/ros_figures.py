@@ -7,11 +7,13 @@ takes the episode's states (sim/episode_states). Per step = the episode's wall t
 steps (gains and reset included).
 
 The baseline is bench/pingpong.py: two more child processes exchanging the step's two
-messages (JointState out, Float64MultiArray back), one round trip per step, once on each
-executor; each ratio is taken against the faster of the two ping-pongs of the same repeat
-(issue 18: the fastest plain ping-pong). The sessions stay up for the whole figure and their
-rounds are interleaved (ping-pong, episode, ping-pong, ...), so that each ratio compares
-measurements taken seconds apart on the same load.
+messages (JointState out, Float64MultiArray back), one round trip per step, on each executor
+and each wire (rclpy message objects; raw CDR bytes). Each step is taken against the fastest
+ping-pong of message objects of the same repeat (issue 18's baseline: the fastest plain
+ping-pong) and, in a second row, against the fastest raw one (the transport alone: the
+nodes send and read raw bytes, cyl_arm_sim.wire). The sessions stay up for the whole figure
+and their rounds are interleaved (ping-pong, episode, ping-pong, ...), so that each ratio
+compares measurements taken seconds apart on the same load.
 """
 
 import json
@@ -37,10 +39,11 @@ CONVENTIONAL = (20.0, 1.0, 20.0, 1.0, 20.0, 1.0, 50.0, 50.0, 50.0)
 class PingPong:
     """A pong and a ping process; round() runs `count` exchanges and returns µs per one."""
 
-    def __init__(self, executor, namespace, count, warmup=200):
+    def __init__(self, executor, wire, namespace, count, warmup=200):
         self.executor = executor
+        self.wire = wire
         script = os.path.join(HERE, 'pingpong.py')
-        common = ['--executor', executor, '--namespace', namespace]
+        common = ['--executor', executor, '--wire', wire, '--namespace', namespace]
         self.pong = stats.start_process([sys.executable, script, 'pong', *common])
         self.ping = stats.start_process(
             [sys.executable, script, 'ping', *common, '--count', str(count),
@@ -49,7 +52,7 @@ class PingPong:
         reply = self._read()
         if not reply.get('ready'):
             self.close()
-            raise RuntimeError(f'ping-pong ({executor}) did not start: {reply}')
+            raise RuntimeError(f'ping-pong ({executor}, {wire}) did not start: {reply}')
 
     def _read(self):
         line = self.ping.stdout.readline()
@@ -62,7 +65,7 @@ class PingPong:
         self.ping.stdin.flush()
         reply = self._read()
         if 'round_trip_us' not in reply:
-            raise RuntimeError(f'ping-pong ({self.executor}) failed: {reply}')
+            raise RuntimeError(f'ping-pong ({self.executor}, {self.wire}) failed: {reply}')
         return reply['round_trip_us']
 
     def close(self):
@@ -119,11 +122,19 @@ class Lockstep:
         rclpy.try_shutdown(context=self.context)
 
 
+PING_PONGS = [(executor, wire) for wire in ('objects', 'raw')
+              for executor in ('single', 'events')]
+OBJECTS_BASELINE = ('fastest ping-pong round trip of message objects '
+                    '(JointState / Float64MultiArray)')
+RAW_BASELINE = 'fastest raw ping-pong round trip (the same two messages as CDR bytes)'
+
+
 def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
-    """The figure 3 rows: lockstep per step (one row per node executor) / ping-pong."""
+    """The figure 3 rows: lockstep per step (per node executor) / the fastest ping-pongs."""
     steps = get_scenario(scenario).steps
     tag = os.getpid()
-    baselines = {ex: PingPong(ex, f'/bench_pp_{ex}_{tag}', steps) for ex in ('single', 'events')}
+    baselines = {(ex, wire): PingPong(ex, wire, f'/bench_pp_{ex}_{wire}_{tag}', steps)
+                 for ex, wire in PING_PONGS}
     sessions = {}
     try:
         for ex in node_executors:
@@ -133,11 +144,11 @@ def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
                 session.episode()
             for baseline in baselines.values():
                 baseline.round()
-        ping = {ex: [] for ex in baselines}
+        ping = {key: [] for key in baselines}
         wall = {ex: [] for ex in sessions}
         for _ in range(repeats):
-            for ex, baseline in baselines.items():
-                ping[ex].append(baseline.round())
+            for key, baseline in baselines.items():
+                ping[key].append(baseline.round())
             for ex, session in sessions.items():
                 w = session.episode()
                 wall[ex].append(w)
@@ -146,19 +157,23 @@ def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
             session.close()
         for baseline in baselines.values():
             baseline.close()
-    fastest = [min(pair) for pair in zip(ping['single'], ping['events'])]
+    fastest = {wire: [min(pair) for pair in zip(*(ping[ex, w] for ex, w in PING_PONGS
+                                                    if w == wire))]
+               for wire in ('objects', 'raw')}
+    driver = 'RosEpisodeRunner on a SingleThreadedExecutor (as ros_evaluation)'
     rows = []
     for ex in sessions:
+        name = f'ROS lockstep step ({scenario}, nodes: {ex} executor)'
+        rows.append(stats.figure(name, 'us/step', wall[ex], OBJECTS_BASELINE,
+                                 fastest['objects'], target=1.3, driver=driver,
+                                 node_executor=ex))
+        rows.append(stats.figure(f'{name} against the raw transport', 'us/step', wall[ex],
+                                 RAW_BASELINE, fastest['raw'], driver=driver,
+                                 node_executor=ex))
+    for ex, wire in PING_PONGS:
         rows.append(stats.figure(
-            f'ROS lockstep step ({scenario}, nodes: {ex} executor)', 'us/step', wall[ex],
-            'fastest ping-pong round trip (JointState / Float64MultiArray)', fastest,
-            target=1.3,
-            driver='RosEpisodeRunner on a SingleThreadedExecutor (as ros_evaluation)',
-            node_executor=ex))
-    for ex in baselines:
-        rows.append(stats.figure(
-            f'ping-pong round trip, {ex} executor', 'us/round trip', ping[ex],
-            'fastest ping-pong round trip (JointState / Float64MultiArray)', fastest))
+            f'ping-pong round trip, {ex} executor, {wire}', 'us/round trip', ping[ex, wire],
+            OBJECTS_BASELINE, fastest['objects']))
     return rows
 
 
