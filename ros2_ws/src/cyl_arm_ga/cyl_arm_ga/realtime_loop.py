@@ -22,7 +22,7 @@ from cyl_arm_sim.interface import answered_stamp
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import LOOP_MATCH_KEYS
+from cyl_arm_sim.interface import loop_wired
 from cyl_arm_sim.interface import match_counts
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_RESET
@@ -81,7 +81,7 @@ class _Loop:
     def connected(self):
         """The reset is served and the sim and the smc each say they see the other."""
         return (self.reset_client.service_is_ready()
-                and all(self.matched.get(key, 0) >= 1 for key in LOOP_MATCH_KEYS))
+                and loop_wired(self.matched))
 
     def reset(self):
         """Reset the sim; returns the number of the episode it started, as `sim/status`

@@ -35,6 +35,7 @@ from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
 from cyl_arm_sim.interface import JOINT_NAMES
 from cyl_arm_sim.interface import LOOP_MATCH_KEYS
+from cyl_arm_sim.interface import loop_wired
 from cyl_arm_sim.interface import match_counts
 from cyl_arm_sim.interface import REASON_KEY
 from cyl_arm_sim.interface import SIM_EPISODE_STATES
@@ -148,7 +149,7 @@ class RosEpisodeRunner:
         and reader (DDS lets neither side see the other's half): before that, a first
         episode would wait on the worker's own discovery, which can take a DDS announcement
         period (3 s in Fast DDS)."""
-        return all(self._matched.get(key, 0) >= 1 for key in LOOP_MATCH_KEYS)
+        return loop_wired(self._matched)
 
     def _connection_callback(self, msg):
         self._matched.update(match_counts(msg))

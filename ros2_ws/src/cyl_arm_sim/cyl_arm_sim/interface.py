@@ -97,6 +97,12 @@ def match_counts(status):
             if kv.key in MATCH_COUNT_KEYS and kv.value.isdigit()}
 
 
+def loop_wired(counts):
+    """Whether match counts (as match_counts gives them, both statuses' merged) say that
+    the sim and the smc see each other's loop topics."""
+    return all(counts.get(key, 0) >= 1 for key in LOOP_MATCH_KEYS)
+
+
 # How often a node looks at its match counts for those statuses.
 MATCH_CHECK_PERIOD = 0.25  # s
 
