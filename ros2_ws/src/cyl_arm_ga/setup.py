@@ -24,6 +24,7 @@ setup(
             'evaluate = cyl_arm_ga.evaluate:main',
             'compare = cyl_arm_ga.studies.compare:main',
             'worker = cyl_arm_ga.worker:main',
+            'pair = cyl_arm_ga.pair:main',
             'realtime_check = cyl_arm_ga.realtime_check:main',
         ],
     },

@@ -92,6 +92,7 @@ def _typed_parameters(d):
         ('evaluation', 'twin', "'twin' (in process) or 'ros' (every episode on workers)"),
         ('workers', 1, 'Number of workers (sim + smc pairs) to spawn or attach to'),
         ('spawn_workers', True, 'Start the workers as child processes (else attach)'),
+        ('compose_workers', False, "A spawned worker's sim and smc in one process"),
         ('worker_namespaces', [''],
          'Namespaces of the workers (default <optimizer namespace>/w1 … /wN)'),
         ('verify', 'final', "Re-run over ROS and check against the twin: 'none', "
@@ -313,7 +314,8 @@ def make_run(node, executor, settings, out):
 
         def workers(scenario, namespaces, log_dir):
             return WorkerPool(node, executor, scenario, namespaces, settings['spawn_workers'],
-                              log_dir=log_dir, stall_timeout=settings['stall_timeout'])
+                              log_dir=log_dir, stall_timeout=settings['stall_timeout'],
+                              composed=settings['compose_workers'])
         return ParetoRun(settings, out, sink=NodeSink(node), logger=node.get_logger(),
                          workers=workers)
     start = start_run(settings, node.get_logger())
@@ -322,7 +324,7 @@ def make_run(node, executor, settings, out):
     if start.needs_ros:
         pool = WorkerPool(node, executor, start.scenario, s['worker_namespaces'],
                           s['spawn_workers'], log_dir=start.directory.path,
-                          stall_timeout=s['stall_timeout'])
+                          stall_timeout=s['stall_timeout'], composed=s['compose_workers'])
     try:
         problem = RosProblem(start.spec, pool) if s['evaluation'] == 'ros' else \
             TwinProblem(start.spec)

@@ -29,8 +29,9 @@ class NoWorkers(Exception):
 
 class WorkerPool:
     def __init__(self, node, executor, scenario, namespaces, spawn, log_dir=None,
-                 stall_timeout=5.0, logger=None):
+                 stall_timeout=5.0, logger=None, composed=False):
         self.node = node
+        self.composed = composed  # spawned workers: sim and smc in one process
         self.executor = executor
         self.scenario = scenario
         self.spawn = spawn
@@ -44,8 +45,8 @@ class WorkerPool:
             self._add(namespace)
 
     def _add(self, namespace):
-        worker = Worker(namespace, self.scenario.name, self.log_dir,
-                        model=self.scenario.model).start() if self.spawn else None
+        worker = Worker(namespace, self.scenario.name, self.log_dir, model=self.scenario.model,
+                        composed=self.composed).start() if self.spawn else None
         self.workers[namespace] = worker
         self.runners[namespace] = RosEpisodeRunner(
             self.node, namespace, self.scenario, stall_timeout=self.stall_timeout)

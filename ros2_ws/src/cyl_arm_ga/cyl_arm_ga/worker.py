@@ -4,6 +4,7 @@ domain. The optimizer attaches with `-p spawn_workers:=false -p worker_namespace
 
     ros2 run cyl_arm_ga worker --namespace /w1 --scenario 1khz
     ros2 run cyl_arm_ga worker --ros-args -r __ns:=/w1 -p scenario:=1khz
+    ros2 run cyl_arm_ga worker --namespace /w1 --composed   # both nodes in one process
 
 It runs until SIGINT/SIGTERM (then ends both nodes) or until one node exits (then ends the
 other and exits 1, naming it).
@@ -36,6 +37,8 @@ def parse(argv):
     parser.add_argument('--namespace', help='the worker namespace, e.g. /w1')
     parser.add_argument('--scenario', help='the scenario the optimizer runs (default 1khz)')
     parser.add_argument('--log-dir', help="write the nodes' output here (default: discard)")
+    parser.add_argument('--composed', action='store_true',
+                        help='run sim and smc in one process (cyl_arm_ga pair)')
     args = parser.parse_args(own)
     ros_namespace, ros_scenario = ros_arguments(ros)
     args.namespace = args.namespace or ros_namespace
@@ -54,7 +57,8 @@ def main(argv=None):
     stopping = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stopping.append(True))
-    worker = Worker(args.namespace, args.scenario, log_dir=args.log_dir).start()
+    worker = Worker(args.namespace, args.scenario, log_dir=args.log_dir,
+                    composed=args.composed).start()
     print(f'worker {args.namespace}: sim + smc in lockstep for scenario {args.scenario} '
           f'(pids {", ".join(str(p.pid) for p in worker.processes.values())})', flush=True)
     try:

@@ -1,4 +1,5 @@
-"""Workers: a `sim` + `smc` pair in its own namespace, started as child processes.
+"""Workers: a `sim` + `smc` pair in its own namespace, started as child processes (one
+each, or both nodes in one `pair` process).
 
 The executables are found through the ament index exactly as `ros2 run` finds them
 (`<prefix>/lib/<package>/<executable>`), and each worker runs in its own process group so that
@@ -23,31 +24,35 @@ def executable(package, name):
 class Worker:
     """One sim + smc pair under `namespace`, in lockstep mode (or `mode`), for `scenario`;
     the smc loads `params_file` if one is given. `model` sets the plant's model and the
-    controller's nominal one (None: the scenario's and the smc's defaults)."""
+    controller's nominal one (None: the scenario's and the smc's defaults). `composed`: both
+    nodes in one process (`pair`, cyl_arm_ga.pair), else one process each."""
 
     def __init__(self, namespace, scenario, log_dir=None, mode='lockstep', params_file=None,
-                 model=None):
+                 model=None, composed=False):
         self.namespace = namespace
         self.scenario = scenario
         self.log_dir = log_dir
         self.mode = mode
         self.params_file = params_file
         self.model = model
+        self.composed = composed
         self.processes = {}
 
     def start(self):
-        remap = ['-r', f'__ns:={self.namespace}']
-        params = ['--params-file', self.params_file] if self.params_file else []
-        commands = {
-            'sim': [executable('cyl_arm_sim', 'sim'), '--ros-args', *remap,
-                    '-p', f'scenario:={self.scenario}', '-p', f'mode:={self.mode}',
-                    '-p', 'autostart:=false'],
-            'smc': [executable('cyl_arm_smc', 'smc'), '--ros-args', *remap, *params,
-                    '-p', 'publish_diagnostics:=false'],
-        }
+        ros_args = ['--ros-args', '-r', f'__ns:={self.namespace}']
+        sim_parameters = ['-p', f'scenario:={self.scenario}', '-p', f'mode:={self.mode}',
+                          '-p', 'autostart:=false']
+        smc_parameters = ['--params-file', self.params_file] if self.params_file else []
+        smc_parameters += ['-p', 'publish_diagnostics:=false']
         if self.model:
-            commands['sim'] += ['-p', f'model:={self.model}']
-            commands['smc'] += ['-p', f'nominal.model:={self.model}']
+            sim_parameters += ['-p', f'model:={self.model}']
+            smc_parameters += ['-p', f'nominal.model:={self.model}']
+        if self.composed:  # the nodes' parameter names are disjoint: one list serves both
+            commands = {'pair': [executable('cyl_arm_ga', 'pair'), *ros_args,
+                                 *sim_parameters, *smc_parameters]}
+        else:
+            commands = {'sim': [executable('cyl_arm_sim', 'sim'), *ros_args, *sim_parameters],
+                        'smc': [executable('cyl_arm_smc', 'smc'), *ros_args, *smc_parameters]}
         for name, command in commands.items():
             log = subprocess.DEVNULL
             if self.log_dir:

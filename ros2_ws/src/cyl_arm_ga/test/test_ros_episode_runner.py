@@ -249,3 +249,48 @@ def test_calls_left_unanswered_are_sent_again_and_their_answers_move_the_episode
         executor.shutdown()
         servers.destroy_node()
         node.destroy_node()
+
+
+def test_a_composed_worker_runs_the_twin_s_episodes_and_ends_on_sigint(
+        processes, ros_context, wait_until):
+    """`pair` (both nodes in one process, as `compose_workers:=true` spawns them): the graph
+    has its `sim` and `smc` with their parameter services, the ROS episodes of
+    conventional_smc and fuzzy_smc give the twin's metrics and trajectory bit for bit
+    (`1khz_quick`, 250 steps), and SIGINT ends the process with status 0."""
+    namespace = '/test_pair'
+    scenario = get_scenario('1khz_quick')
+    pair = processes.start(
+        [executable('cyl_arm_ga', 'pair'), '--ros-args', '-r', f'__ns:={namespace}',
+         '--params-file', config_path('conventional_smc.yaml', package='cyl_arm_smc'),
+         '-p', 'scenario:=1khz_quick', '-p', 'mode:=lockstep', '-p', 'autostart:=false',
+         '-p', 'publish_diagnostics:=false'], stdin=subprocess.DEVNULL)
+    node = rclpy.create_node('pair_evaluator', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    runner = RosEpisodeRunner(node, namespace, scenario)
+
+    def spun():
+        executor.spin_once(timeout_sec=0.05)
+        assert pair.poll() is None, f'pair exited: {pair.stdout.read()}'
+        return runner.services_ready()
+    try:
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), 'the pair did not come up'
+        assert {('sim', namespace), ('smc', namespace)} <= set(
+            node.get_node_names_and_namespaces())
+        for preset in ('conventional_smc', 'fuzzy_smc'):
+            config = load_preset(preset)
+            episode = runner.run(config, executor)
+            twin = Twin(scenario, law=config.law, phi_s=config.phi_s,
+                        phi_r=config.phi_r).episode(config.genes)
+            assert episode.steps == twin.steps == scenario.steps
+            # the positions of every state (sim/episode_states: stamp, q, q̇, τ) are the twin's
+            assert_bitwise_equal(np.asarray(episode.states)[:twin.steps, 1:4],
+                                 twin.traces[:, 4])
+            for name, value in twin.metrics.items():
+                assert episode.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), \
+                    (preset, name)
+    finally:
+        runner.close()
+        executor.shutdown()
+        node.destroy_node()
+    assert processes.stop(pair) == 0, pair.stdout.read()

@@ -32,17 +32,20 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin(node):
-    executor = make_executor(node.context)
-    executor.add_node(node)
+def spin(*nodes):
+    """Spin `nodes` (of one context) on one executor until the context shuts down."""
+    executor = make_executor(nodes[0].context)
+    for node in nodes:
+        executor.add_node(node)
     try:
         if isinstance(executor, SingleThreadedExecutor):
             executor.spin()
         else:
-            while node.context.ok():
+            while nodes[0].context.ok():
                 executor.spin_once(timeout_sec=EVENTS_POLL)
     finally:
-        executor.remove_node(node)
+        for node in nodes:
+            executor.remove_node(node)
         executor.shutdown()
 
 
@@ -50,30 +53,36 @@ def run_node(name, make_node, args=None, hint=''):
     """The `main()` of a node executable: init, make the node, spin it until Ctrl-C or
     shutdown. Bad arguments or initial parameter values (-p, --params-file) end it with a
     message that says which and exit status 1; `hint` is added to the parameter message."""
+    run_nodes(name, (make_node,), args, hint)
+
+
+def run_nodes(name, makers, args=None, hint=''):
+    """run_node for several nodes in one process, made in order, spun on one executor."""
     try:
         rclpy.init(args=args)
     except RuntimeError as error:  # rcl could not parse the arguments (e.g. --params-file)
         print(f'{name}: invalid arguments: {error}', file=sys.stderr)
         sys.exit(1)
-    node = None
+    nodes = []
     try:
-        node = make_node()
-        spin(node)
+        for make_node in makers:
+            nodes.append(make_node())
+        spin(*nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:
-        if node is None and not rclpy.ok():
-            return  # Ctrl-C or SIGTERM while the node was being made (see below)
+        if len(nodes) < len(makers) and not rclpy.ok():
+            return  # Ctrl-C or SIGTERM while a node was being made (see below)
         print(f'{name}: invalid parameters{hint}: {error}', file=sys.stderr)
         sys.exit(1)
     except Exception:
-        # Ctrl-C or SIGTERM while the node was being made (the smc loads its compiled law
+        # Ctrl-C or SIGTERM while a node was being made (the smc loads its compiled law
         # then): rclpy's handler shut the context down, so what the node creates next fails.
         # That is a stop as asked, not an error to print a traceback for.
-        if node is None and not rclpy.ok():
+        if len(nodes) < len(makers) and not rclpy.ok():
             return
         raise
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
