@@ -8,7 +8,8 @@ Baselines, measured in the same run:
 - memory: the same peak for a bare rclpy node process (import rclpy, create a node, exit);
 - the default optimizer run: the pure compute of its evaluations on the twin (evaluations ×
   the twin's cost per episode at population 20, figure 2, all threads);
-- an `evaluation:=ros` generation with 1 worker: its steps × the ping-pong round trip of
+- an `evaluation:=ros` generation (once with `compose_workers:=false`, once `true`) with 1
+  worker: its steps × the ping-pong round trip of
   figure 3 (the transport-bound ideal); with 2 workers: the 1-worker generation, as the
   command's wall time and as the generation's own time (the optimizer's `search_s` in
   result.json: the workers' start-up, four processes on two cores with 2 workers, is not
@@ -160,26 +161,9 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
         scenario = '1khz_quick' if quick else '1khz'
         generation = ('evaluation:=ros', 'population_size:=20', 'max_generations:=0',
                       f'scenario:={scenario}', 'verify:=none', 'record:=none')
-        ros = {1: [], 2: []}
-        for i in range(generation_repeats or repeats):
-            for workers in (1, 2):
-                ros[workers].append(
-                    optimizer(f'ros{workers}_{i}', *generation, f'workers:={workers}'))
-        steps = 20 * get_scenario(scenario).steps
-        ideal = [steps * ping_pong_us / 1e6] * len(ros[1])
-        name = f'optimizer, one evaluation:=ros generation (20 x {scenario})'
-        rows.append(_row(f'{name}, workers:=1', ros[1], 'its steps x ping-pong round trip',
-                         ideal, bare_mib, scenario=scenario,
-                         evaluations=[r['result']['evaluations'] for r in ros[1]]))
-        rows.append(_row(f'{name}, workers:=2', ros[2], 'the same generation, workers:=1',
-                         [r['wall_s'] for r in ros[1]], bare_mib, scenario=scenario,
-                         evaluations=[r['result']['evaluations'] for r in ros[2]]))
-        search = {w: [r['result']['timing']['search_s'] for r in ros[w]] for w in (1, 2)}
-        rows.append(stats.figure(
-            f'{name}: the generation alone (search_s), workers:=2', 's', search[2],
-            'the same, workers:=1', search[1], target=0.6, scenario=scenario,
-            workers_ready_s={w: [r['result']['timing']['workers_ready_s'] for r in ros[w]]
-                             for w in (1, 2)}))
+        for composed in ('false', 'true'):
+            rows += _generation_rows(optimizer, generation, composed, scenario, ping_pong_us,
+                                     bare_mib, generation_repeats or repeats)
         if quick:
             rows.append({'name': 'compare --quick', 'skipped': 'not in bench --quick'})
             return rows
@@ -201,6 +185,34 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
                          [r['wall_s'] for r in default], bare_mib))
     finally:
         shutil.rmtree(work, ignore_errors=True)
+    return rows
+
+
+def _generation_rows(optimizer, generation, composed, scenario, ping_pong_us, bare_mib,
+                     repeats):
+    """The rows of one evaluation:=ros generation on 1 and 2 workers (alternating), the
+    workers' sim and smc in one process each (composed 'true') or in two."""
+    ros = {1: [], 2: []}
+    for i in range(repeats):
+        for workers in (1, 2):
+            ros[workers].append(optimizer(f'ros{workers}_{composed}_{i}', *generation,
+                                          f'workers:={workers}', f'compose_workers:={composed}'))
+    steps = 20 * get_scenario(scenario).steps
+    ideal = [steps * ping_pong_us / 1e6] * len(ros[1])
+    name = (f'optimizer, one evaluation:=ros generation (20 x {scenario}), '
+            f'compose_workers:={composed}')
+    rows = [_row(f'{name}, workers:=1', ros[1], 'its steps x ping-pong round trip', ideal,
+                 bare_mib, scenario=scenario,
+                 evaluations=[r['result']['evaluations'] for r in ros[1]]),
+            _row(f'{name}, workers:=2', ros[2], 'the same generation, workers:=1',
+                 [r['wall_s'] for r in ros[1]], bare_mib, scenario=scenario,
+                 evaluations=[r['result']['evaluations'] for r in ros[2]])]
+    search = {w: [r['result']['timing']['search_s'] for r in ros[w]] for w in (1, 2)}
+    rows.append(stats.figure(
+        f'{name}: the generation alone (search_s), workers:=2', 's', search[2],
+        'the same, workers:=1', search[1], target=0.6, scenario=scenario,
+        workers_ready_s={w: [r['result']['timing']['workers_ready_s'] for r in ros[w]]
+                         for w in (1, 2)}))
     return rows
 
 
