@@ -16,7 +16,7 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = {'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim'}, 'cyl_arm_smc': {'smc'},
             'cyl_arm_ga': {'optimizer', 'evaluate', 'compare', 'realtime_check',
-                           'worker'}}
+                           'worker', 'pair'}}
 
 
 # The stack, bottom up. A package imports only packages on a lower layer: the bag library and
