@@ -269,14 +269,18 @@ def test_a_composed_worker_runs_the_twin_s_episodes_and_ends_on_sigint(
     executor.add_node(node)
     runner = RosEpisodeRunner(node, namespace, scenario)
 
+    both_nodes = {('sim', namespace), ('smc', namespace)}
+
     def spun():
         executor.spin_once(timeout_sec=0.05)
         assert pair.poll() is None, f'pair exited: {pair.stdout.read()}'
-        return runner.services_ready()
+        # the graph's node names arrive apart from the services' endpoints: wait for both
+        return (runner.services_ready()
+                and both_nodes <= set(node.get_node_names_and_namespaces()))
     try:
-        assert wait_until(spun, START_TIMEOUT, interval=0.0), 'the pair did not come up'
-        assert {('sim', namespace), ('smc', namespace)} <= set(
-            node.get_node_names_and_namespaces())
+        assert wait_until(spun, START_TIMEOUT, interval=0.0), (
+            f'the pair did not come up: services ready {runner.services_ready()}, nodes in '
+            f'the graph {sorted(node.get_node_names_and_namespaces())}')
         for preset in ('conventional_smc', 'fuzzy_smc'):
             config = load_preset(preset)
             episode = runner.run(config, executor)
