@@ -45,6 +45,11 @@ WORKER_TOPICS = {
 # joiners; deep enough for a whole 20000-step episode between two drains.
 TAP_QOS = RECORDER_QOS
 MATCH_TIMEOUT = 10.0  # s for every tapped topic's writer to be matched with the tap
+# A worker reads two of its own topics (its smc the states, its sim the commands), so a
+# writer's count of readers that includes the tap is at least one more. Without this floor,
+# a tap whose process had not yet discovered the smc's reader took the sim's count of one
+# (the smc alone) for its own: under load a recording then held 3 of an episode's 251 states.
+WORKER_OWN_READERS = {JOINT_STATES: 1, COMMANDS: 1}
 DRAIN_PERIOD = 0.002  # s between two drains of the drain thread
 
 _tap_numbers = itertools.count(1)
@@ -76,6 +81,9 @@ class WorkerTap:
         self.readers_in_status = {
             f'{ns.rstrip("/")}/{topic}': (f'{ns.rstrip("/")}/{status}', key)
             for ns in namespaces for topic, (status, key) in READERS_IN_STATUS.items()}
+        self.fewest_readers = {  # the tap and the worker's own reader of the topic
+            f'{ns.rstrip("/")}/{topic}': 1 + WORKER_OWN_READERS.get(topic, 0)
+            for ns in namespaces for topic in READERS_IN_STATUS}
         self.status_subscriptions = {topic: self.node.create_subscription(
             DiagnosticStatus, topic, lambda _: None, STATUS_QOS)
             for topic in sorted({status for status, _ in self.readers_in_status.values()})}
@@ -90,7 +98,8 @@ class WorkerTap:
 
     def unseen(self):
         """The worker topics whose writer does not yet say it is matched with as many
-        readers as this process's graph knows of, the tap's among them (the writers' half).
+        readers as this process's graph knows of, the tap's among them, and at least the tap
+        and the worker's own reader (the writers' half).
         /parameter_events has no such count; its writers are the same processes, whose
         discovery of the tap these topics show."""
         for topic, subscription in self.status_subscriptions.items():
@@ -100,7 +109,7 @@ class WorkerTap:
                     self._counts.setdefault(topic, {}).update(match_counts(message[0]))
         return [topic for topic, (status, key) in self.readers_in_status.items()
                 if self._counts.get(status, {}).get(key, 0)
-                < self.node.count_subscribers(topic)]
+                < max(self.node.count_subscribers(topic), self.fewest_readers[topic])]
 
     def open(self, spin_once, logger, *, threaded=False, timeout=MATCH_TIMEOUT):
         """Wait (serving the caller's executor with `spin_once(timeout_sec)`) until both

@@ -1,11 +1,12 @@
 """Evaluating gain sets over ROS on a pool of workers.
 
 A pool either spawns its workers (`sim` + `smc` child processes in namespaces
-`/cyl_arm_<run>_w<i>`) or attaches to workers already running anywhere on the ROS domain
-(`-r __ns:=/w1` in other shells or on other hosts). Individuals are handed to free workers;
-a worker that dies, hangs or loses samples is replaced (when spawned) or dropped (when
-attached) and its individual re-run elsewhere, so no evaluation is lost and, since an episode
-is deterministic, the results do not depend on which worker ran what.
+`/cyl_arm_<run>_w<i>`, or one `pair` process each with `composed`) or attaches to workers
+already running anywhere on the ROS domain (`-r __ns:=/w1` in other shells or on other
+hosts). Individuals are handed to free workers; a worker that dies, hangs or loses samples
+is replaced (when spawned) or dropped (when attached) and its individual re-run elsewhere,
+so no evaluation is lost and, since an episode is deterministic, the results do not depend
+on which worker ran what.
 """
 
 import time

@@ -16,6 +16,8 @@ from cyl_arm_bag import BagWriter
 from cyl_arm_ga.recording import WORKER_TOPICS
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.workers import Worker
+from cyl_arm_sim.interface import COMMANDS
+from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import READERS_IN_STATUS
 from cyl_arm_sim.interface import SIM_STATUS
 from cyl_arm_sim.interface import SMC_STATUS
@@ -66,7 +68,11 @@ def test_a_tap_on_a_real_worker_opens_once_its_writers_see_it(ros_context, tmp_p
 def test_a_tap_waits_for_writers_that_do_not_see_it_and_names_them(ros_context, tmp_path):
     """A worker whose statuses say its writers see no reader: the tap sees every writer at
     once, yet waits its whole timeout and names each topic whose first messages it may miss.
-    The same worker saying its writers see the tap: the tap opens without a word."""
+    Saying one reader each (the tap alone, as far as this process's graph knows): the loop's
+    two topics are still named, since a worker's own reader of them (its smc of the states,
+    its sim of the commands) must be counted too, and sim/status, which the tap reads twice
+    (to record it and for the counts). The same worker saying its writers see the
+    tap and more: the tap opens without a word."""
     namespace = '/tap_fake'
     writers_context = rclpy.Context()
     rclpy.init(context=writers_context)
@@ -84,7 +90,10 @@ def test_a_tap_waits_for_writers_that_do_not_see_it_and_names_them(ros_context, 
     bags = []
     try:
         say_readers(0)
-        for count, expect_warning in ((0, True), (100, False)):
+        every_topic = [f'{namespace}/{topic}' for topic in READERS_IN_STATUS]
+        loop_topics = [f'{namespace}/{topic}' for topic in (JOINT_STATES, COMMANDS,
+                                                            SIM_STATUS)]
+        for count, named in ((0, every_topic), (1, loop_topics), (100, [])):
             say_readers(count)
             bags.append(BagWriter(tmp_path / f'bag_{count}'))
             tap = WorkerTap(ros_context, bags[-1], [namespace])
@@ -93,10 +102,10 @@ def test_a_tap_waits_for_writers_that_do_not_see_it_and_names_them(ros_context, 
                 tap.open(sleep_spin, logger, timeout=3.0)
             finally:
                 tap.close()
-            if expect_warning:
+            if named:
                 assert len(logger.texts) == 1, logger.texts
-                for topic in READERS_IN_STATUS:
-                    assert f'{namespace}/{topic}' in logger.texts[0], logger.texts[0]
+                listed = logger.texts[0].split('the writers of ')[1].split(' did not say')[0]
+                assert sorted(listed.split(', ')) == sorted(named), logger.texts[0]
                 assert 'did not say they see the recorder within 3 s' in logger.texts[0]
             else:
                 assert logger.texts == [], logger.texts
