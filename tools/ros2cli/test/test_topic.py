@@ -120,7 +120,11 @@ def test_pub_once_and_times(ros_context, graph, ros2):
     waiting, loop = result.stdout.split('publisher: beginning loop\n')
     assert set(waiting.splitlines()) <= {'Waiting for at least 1 matching subscription(s)...'}
     assert loop == "publishing #1: std_msgs.msg.String(data='hello')\n\n"
-    result = ros2('topic', 'pub', '-t', '3', '-r', '20', '/chatter', 'std_msgs/String', '{}')
+    # --keep-alive (as ros2cli's): the process stays long enough for this reader, which may
+    # match the new publisher only after its messages went out, to get them all (the default
+    # 0.1 s lost the first of three once on a loaded machine)
+    result = ros2('topic', 'pub', '-t', '3', '-r', '20', '--keep-alive', '3', '/chatter',
+                  'std_msgs/String', '{}')
     assert result.returncode == 0
     assert result.stdout.endswith(
         "publishing #3: std_msgs.msg.String(data='')\n\n")
