@@ -307,9 +307,9 @@ class Loop:
         return self.call(lambda: self.smc.set_parameters([Parameter(name, value=value)]),
                          wait_until).results[0]
 
-    def set_atomically(self, wait_until, parameters):
+    def set_atomically(self, wait_until, parameters, attempts=1):
         return self.call(lambda: self.smc.set_parameters_atomically(parameters),
-                         wait_until).result
+                         wait_until, attempts=attempts).result
 
     def get(self, wait_until, names=CONTROLLER_PARAMETERS):
         values = self.call(lambda: self.smc.get_parameters(names), wait_until,
@@ -375,7 +375,8 @@ def loop(shared_pair, ros_context, wait_until):
     loop = Loop(ros_context, SHARED_NAMESPACE)
     try:
         loop.wait_ready(wait_until, *shared_pair)
-        result = loop.set_atomically(wait_until, config_parameters(CONVENTIONAL))
+        # the first call after the services matched: sent again if unanswered (idempotent)
+        result = loop.set_atomically(wait_until, config_parameters(CONVENTIONAL), attempts=3)
         assert result.successful, result.reason
         loop.drop_before(loop.reset(wait_until))  # the test's episode only: from t = 0
         yield loop
