@@ -71,11 +71,27 @@ class WorkerFailure(Exception):
 def decode_states(message):
     """(stamps ns (n,), positions (n, 3), efforts (n, 3), the rows (n, 10)) of a
     sim/episode_states message."""
-    rows = np.array(message.data, dtype=float).reshape(-1, len(EPISODE_STATE_COLUMNS))
+    return _columns(np.array(message.data, dtype=float))
+
+
+def _columns(data):
+    rows = data.reshape(-1, len(EPISODE_STATE_COLUMNS))
     position, effort = (EPISODE_STATE_COLUMNS.index(JOINT_NAMES[0]),
                         EPISODE_STATE_COLUMNS.index(f'{JOINT_NAMES[0]}_effort'))
     return (rows[:, 0].astype(np.int64), rows[:, position:position + 3],
             rows[:, effort:effort + 3], rows)
+
+
+def load_analysis(spec):
+    """Load the compiled kernels that turn an episode's states into its metrics, by
+    analysing a two-state stream of `spec` laid out as decode_states lays out a real one
+    (numba compiles per array layout). Their first call reads numba's cache, about a second
+    on this kind of machine: done while the workers start, not by the first episode's
+    result while every worker waits for its next individual."""
+    rows = np.zeros((2, len(EPISODE_STATE_COLUMNS)))
+    rows[:, 0] = [0, spec.scenario.period_ns]
+    stamps, positions, efforts, _ = _columns(rows.ravel())
+    episode_from_states(spec, stamps, positions, efforts, diverged=True)
 
 
 class RosEpisodeRunner:

@@ -11,6 +11,7 @@ on which worker ran what.
 
 import time
 
+from cyl_arm_ga.ros_episode import load_analysis
 from cyl_arm_ga.ros_episode import RosEpisodeRunner
 from cyl_arm_ga.ros_episode import WorkerFailure
 from cyl_arm_ga.workers import Worker
@@ -44,6 +45,8 @@ class WorkerPool:
         self.replacements = 0
         for namespace in namespaces:
             self._add(namespace)
+        if self.runners:  # while the workers start
+            load_analysis(next(iter(self.runners.values())).spec_of(None))
 
     def _add(self, namespace):
         worker = Worker(namespace, self.scenario.name, self.log_dir, model=self.scenario.model,

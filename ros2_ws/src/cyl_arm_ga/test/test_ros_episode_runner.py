@@ -5,7 +5,9 @@ controller started after the sim, and on the printed model up to its singularity
 cyl_arm_smc/test/test_smc_node.py.)"""
 
 import dataclasses
+import json
 import subprocess
+import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
@@ -298,3 +300,42 @@ def test_a_composed_worker_runs_the_twin_s_episodes_and_ends_on_sigint(
         executor.shutdown()
         node.destroy_node()
     assert processes.stop(pair) == 0, pair.stdout.read()
+
+
+# In a process of its own, so that no earlier test has loaded the kernels already.
+FIRST_RESULT_COMPILES = '''
+import json
+import numpy as np
+from std_msgs.msg import Float64MultiArray
+from cyl_arm_ga import metrics
+from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.ros_episode import decode_states, episode_from_states, load_analysis
+from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
+from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_smc import reference
+from cyl_arm_smc.presets import load_preset
+kernels = (metrics.sum_of_squares, metrics.per_joint_sums, reference.reference_samples)
+def loaded():
+    return [len(kernel.signatures) for kernel in kernels]
+spec = EpisodeSpec(get_scenario('1khz_quick'), load_preset('conventional_smc'))
+before = loaded()
+load_analysis(spec)
+warm = loaded()
+rows = np.random.default_rng(0).normal(size=(spec.scenario.steps + 1, len(EPISODE_STATE_COLUMNS)))
+rows[:, 0] = np.arange(spec.scenario.steps + 1) * spec.scenario.period_ns
+stamps, positions, efforts, _ = decode_states(Float64MultiArray(data=rows.ravel().tolist()))
+episode_from_states(spec, stamps, positions, efforts)
+print(json.dumps([before, warm, loaded()]))
+'''
+
+
+def test_the_analysis_of_a_first_episode_compiles_nothing_the_pool_did_not_load_before():
+    """The pool loads the analysis kernels while its workers start (load_analysis); were a
+    first result to compile more, every worker would wait for it (about a second)."""
+    run = subprocess.run([sys.executable, '-c', FIRST_RESULT_COMPILES], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    before, warm, after = json.loads(run.stdout)
+    assert before == [0, 0, 0], f'kernels loaded before load_analysis: {before}'
+    assert min(warm) >= 1, f'load_analysis left a kernel unloaded: {warm}'
+    assert after == warm, f'the first real episode compiled more: {warm} -> {after}'
