@@ -82,22 +82,27 @@ def test_ros_run_equals_the_twin_run_with_the_same_seed(ros_run, tmp_path):
     assert over_ros['best_fitness'] == in_process['best_fitness']
 
 
-def test_a_run_on_composed_workers_equals_the_run_on_separate_ones(ros_run, tmp_path):
-    """compose_workers:=true: each spawned worker is one `pair` process (its log says so),
-    and the run, its verification and its recording come out as on sim + smc processes."""
+def test_a_run_on_separate_sim_and_smc_processes_equals_the_run_on_composed_workers(
+        ros_run, tmp_path):
+    """By default each spawned worker is one `pair` process (its log says so); with
+    compose_workers:=false a `sim` and an `smc` process, and the run, its verification and
+    its recording come out as on the composed workers."""
     output, _ = ros_run
-    composed = tmp_path / 'composed'
-    completed = run_optimizer(composed, *small_run('evaluation:=ros', 'workers:=2',
-                                                   'record:=best', 'compose_workers:=true'))
+    assert len(list(output.glob('*_pair.log'))) == 2, sorted(p.name for p in output.iterdir())
+    assert not list(output.glob('*_sim.log')) and not list(output.glob('*_smc.log'))
+    separate = tmp_path / 'separate'
+    completed = run_optimizer(separate, *small_run('evaluation:=ros', 'workers:=2',
+                                                   'record:=best', 'compose_workers:=false'))
     assert completed.returncode == 0, completed.stdout + completed.stderr
-    assert len(list(composed.glob('*_pair.log'))) == 2, sorted(p.name for p in composed.iterdir())
-    assert not list(composed.glob('*_sim.log')) and not list(composed.glob('*_smc.log'))
-    separate = json.loads((output / 'result.json').read_text())
-    result = json.loads((composed / 'result.json').read_text())
-    assert result['best_genes'] == separate['best_genes']
-    assert result['best_fitness'] == separate['best_fitness']
+    logs = sorted(p.name for p in separate.glob('*.log'))
+    assert [len(list(separate.glob(f'*_{node}.log'))) for node in ('sim', 'smc', 'pair')] == \
+        [2, 2, 0], logs
+    composed = json.loads((output / 'result.json').read_text())
+    result = json.loads((separate / 'result.json').read_text())
+    assert result['best_genes'] == composed['best_genes']
+    assert result['best_fitness'] == composed['best_fitness']
     assert result['verification'][-1]['max_relative_difference'] <= 1e-9
-    assert (composed / 'bag' / 'metadata.yaml').is_file()
+    assert (separate / 'bag' / 'metadata.yaml').is_file()
 
 
 def test_best_gains_file_drives_smc_to_the_same_ise(ros_run, processes, ros_context):

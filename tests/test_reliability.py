@@ -108,11 +108,15 @@ def processes_of(namespace):
                   and any(a.startswith(CHECKOUT + os.sep) for a in arguments[:2]))
 
 
+WORKER_EXECUTABLES = {'sim': 'cyl_arm_sim/sim', 'smc': 'cyl_arm_smc/smc',
+                      'pair': 'cyl_arm_ga/pair'}
+
+
 def worker_process(namespace, node):
-    """The pid of the worker's `sim` or `smc` in `namespace` (exactly), or None."""
+    """The pid of the worker's `sim`, `smc` or `pair` in `namespace` (exactly), or None."""
     for pid, arguments in command_lines().items():
         if f'__ns:={namespace}' in arguments and any(
-                a.endswith(f'cyl_arm_{node}/{node}') for a in arguments):
+                a.endswith(WORKER_EXECUTABLES[node]) for a in arguments):
             return pid
     return None
 
@@ -146,14 +150,16 @@ def reference(tmp_path_factory):
 
 
 # -- a worker killed or hung mid-episode ---------------------------------------------------
-@pytest.mark.parametrize('node', ['sim', 'smc'])
+# pair: a composed worker (the default), sim and smc: one of a worker's two processes
+@pytest.mark.parametrize('node', ['pair', 'sim', 'smc'])
 @pytest.mark.parametrize('signum', [signal.SIGKILL, signal.SIGSTOP], ids=['SIGKILL', 'SIGSTOP'])
 def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
         processes, tmp_path, wait_until, reference, node, signum):
     namespace = f'/rel_{node}_{signum.name.lower()}'
     optimizer, output, log = start_optimizer(
         processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=none',
-        f'stall_timeout:={STALL_TIMEOUT}', namespace=namespace)
+        f'stall_timeout:={STALL_TIMEOUT}',
+        'compose_workers:=' + ('true' if node == 'pair' else 'false'), namespace=namespace)
     # From the first checkpoint on, both workers are busy with generation 1.
     assert wait_until(lambda: checkpoint_generation(output) >= 0, RUN_TIMEOUT), log.read_text()
     victim = worker_process(f'{namespace}/w1', node)

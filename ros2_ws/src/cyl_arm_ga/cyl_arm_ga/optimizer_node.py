@@ -18,7 +18,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
@@ -47,6 +46,7 @@ from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import summary
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import load_scenarios
+from cyl_arm_sim.spin import make_executor
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import sine_parameters
 from cyl_arm_smc.reference import sines_of_parameters
@@ -92,7 +92,8 @@ def _typed_parameters(d):
         ('evaluation', 'twin', "'twin' (in process) or 'ros' (every episode on workers)"),
         ('workers', 1, 'Number of workers (sim + smc pairs) to spawn or attach to'),
         ('spawn_workers', True, 'Start the workers as child processes (else attach)'),
-        ('compose_workers', False, "A spawned worker's sim and smc in one process"),
+        ('compose_workers', True,
+         "A spawned worker's sim and smc in one process (false: one process each)"),
         ('worker_namespaces', [''],
          'Namespaces of the workers (default <optimizer namespace>/w1 … /wN)'),
         ('verify', 'final', "Re-run over ROS and check against the twin: 'none', "
@@ -358,7 +359,7 @@ def main(args=None):
     try:
         node = OptimizerNode()
         settings = node.settings()
-        executor = SingleThreadedExecutor(context=node.context)
+        executor = make_executor(node.context)
         executor.add_node(node)
         run = make_run(node, executor, settings, out=lambda text: print(text, flush=True))
         run.open()
