@@ -13,7 +13,9 @@ Baselines, measured in the same run:
   figure 3 (the transport-bound ideal); with 2 workers: the 1-worker generation, as the
   command's wall time and as the generation's own time (the optimizer's `search_s` in
   result.json: the workers' start-up, four processes on two cores with 2 workers, is not
-  part of a generation; target <= 0.6, issue 18);
+  part of a generation; target <= 0.6, issue 18), beside the machine's own floor for that
+  ratio: two copies of a CPU-bound job (a pure Python loop, one process each, as the
+  workers are) run at once, against twice one copy run alone (0.5 on two free cores);
 - `compare --quick`: the bare rclpy process (memory) and, for its wall time, the default
   optimizer run's (both are whole commands a user runs).
 """
@@ -33,6 +35,7 @@ from cyl_arm_sim.scenarios import get_scenario
 
 BARE_NODE = ('import rclpy; rclpy.init(); node = rclpy.create_node("bench_bare"); '
              'node.destroy_node(); rclpy.shutdown()')
+CPU_JOB = 'x = 0\nfor i in range(20_000_000):\n    x += i'  # about 1 s
 
 
 def _tree(root):
@@ -164,6 +167,7 @@ def measure(repeats, twin_episode_s, ping_pong_us, quick=False, timeout=1800,
         for composed in ('false', 'true'):
             rows += _generation_rows(optimizer, generation, composed, scenario, ping_pong_us,
                                      bare_mib, generation_repeats or repeats)
+        rows.append(_parallel_floor(generation_repeats or repeats))
         if quick:
             rows.append({'name': 'compare --quick', 'skipped': 'not in bench --quick'})
             return rows
@@ -214,6 +218,25 @@ def _generation_rows(optimizer, generation, composed, scenario, ping_pong_us, ba
         workers_ready_s={w: [r['result']['timing']['workers_ready_s'] for r in ros[w]]
                          for w in (1, 2)}))
     return rows
+
+
+def _parallel_floor(repeats):
+    """Two copies of CPU_JOB at once against twice one copy alone: the ratio two workers
+    that shared nothing but the machine would reach on it (0.5 on two free cores)."""
+    alone, together = [], []
+    for _ in range(repeats):
+        alone.append(_run_jobs(1))
+        together.append(_run_jobs(2))
+    return stats.figure('machine: 2 CPU-bound processes at once (a pure Python loop each)',
+                        's', together, '2 x one of them alone', [2 * t for t in alone])
+
+
+def _run_jobs(count):
+    start = time.perf_counter()
+    jobs = [subprocess.Popen([sys.executable, '-c', CPU_JOB]) for _ in range(count)]
+    for job in jobs:
+        job.wait()
+    return time.perf_counter() - start
 
 
 def _row(name, runs, baseline_name, baseline_s, bare_mib, **extra):
