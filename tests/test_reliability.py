@@ -29,6 +29,7 @@ from cyl_arm_ga.workers import executable
 SMALL = ('scenario:=1khz_quick', 'population_size:=6', 'max_generations:=3', 'seed:=7',
          'verify:=none')
 OVER_ROS = ('evaluation:=ros', 'workers:=2')
+WORKER_PROCESSES = 2  # of OVER_ROS: one pair process per worker (compose_workers)
 STALL_TIMEOUT = 3.0
 RESULT_KEYS = ('best_fitness', 'best_genes', 'generations', 'evaluations', 'stop_reason')
 RUN_TIMEOUT = 300.0  # s: a small run takes seconds alone, minutes on a loaded machine
@@ -203,7 +204,7 @@ def test_a_killed_optimizer_leaves_no_worker_and_resumes_to_the_same_result(
         processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=all', namespace=namespace)
     assert wait_until(lambda: checkpoint_generation(output) >= 1, RUN_TIMEOUT), log.read_text()
     workers = [pid for pid in processes_of(namespace) if pid != optimizer.pid]
-    assert len(workers) == 4, command_lines()  # sim + smc of w1 and w2
+    assert len(workers) == WORKER_PROCESSES, command_lines()
     os.kill(optimizer.pid, signal.SIGKILL)
     optimizer.wait(timeout=10)
     killed_at = checkpoint_generation(output)
@@ -280,7 +281,7 @@ def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
     finally:
         stop_watching(executor)
     run = processes_of(namespace)
-    assert optimizer.pid in run and len(run) == 5, command_lines()
+    assert optimizer.pid in run and len(run) == 1 + WORKER_PROCESSES, command_lines()
     os.kill(optimizer.pid, signum)
     assert optimizer.wait(timeout=60) == 130, log.read_text()
     text = log.read_text()

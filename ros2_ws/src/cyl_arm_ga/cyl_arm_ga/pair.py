@@ -7,7 +7,7 @@ value applies to whichever of the two declares it (their parameter names are dis
     ros2 run cyl_arm_ga pair --ros-args -r __ns:=/w1 -p scenario:=1khz -p mode:=lockstep
 
 The optimizer starts its workers this way (`-p compose_workers:=false`: a `sim` and an
-`smc` process each), the `worker` executable with `--composed`.
+`smc` process each), and so does the `worker` executable (`--separate`: two processes).
 """
 
 from cyl_arm_sim.sim_node import SimNode

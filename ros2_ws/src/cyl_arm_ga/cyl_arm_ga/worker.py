@@ -4,10 +4,12 @@ domain. The optimizer attaches with `-p spawn_workers:=false -p worker_namespace
 
     ros2 run cyl_arm_ga worker --namespace /w1 --scenario 1khz
     ros2 run cyl_arm_ga worker --ros-args -r __ns:=/w1 -p scenario:=1khz
-    ros2 run cyl_arm_ga worker --namespace /w1 --composed   # both nodes in one process
+    ros2 run cyl_arm_ga worker --namespace /w1 --separate   # a sim and an smc process
 
-It runs until SIGINT/SIGTERM (then ends both nodes) or until one node exits (then ends the
-other and exits 1, naming it).
+Both nodes run in one `pair` process, as the optimizer's spawned workers do by default
+(`--separate`: one process each, as with its `compose_workers:=false`). It runs until
+SIGINT/SIGTERM (then ends the nodes) or until a process of the worker exits (then ends the
+other, if any, and exits 1, naming it).
 """
 
 import argparse
@@ -37,8 +39,11 @@ def parse(argv):
     parser.add_argument('--namespace', help='the worker namespace, e.g. /w1')
     parser.add_argument('--scenario', help='the scenario the optimizer runs (default 1khz)')
     parser.add_argument('--log-dir', help="write the nodes' output here (default: discard)")
-    parser.add_argument('--composed', action='store_true',
-                        help='run sim and smc in one process (cyl_arm_ga pair)')
+    layout = parser.add_mutually_exclusive_group()
+    layout.add_argument('--separate', dest='composed', action='store_false',
+                        help='run sim and smc as two processes')
+    layout.add_argument('--composed', dest='composed', action='store_true',
+                        help='run sim and smc in one process (cyl_arm_ga pair; the default)')
     args = parser.parse_args(own)
     ros_namespace, ros_scenario = ros_arguments(ros)
     args.namespace = args.namespace or ros_namespace

@@ -308,8 +308,8 @@ import json
 import numpy as np
 from std_msgs.msg import Float64MultiArray
 from cyl_arm_ga import metrics
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.ros_episode import decode_states, episode_from_states, load_analysis
+from cyl_arm_ga.episode import episode_from_states, EpisodeSpec
+from cyl_arm_ga.ros_episode import decode_states, load_analysis
 from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc import reference
