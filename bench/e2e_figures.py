@@ -221,8 +221,9 @@ def _generation_rows(optimizer, generation, composed, scenario, ping_pong_us, ba
 
 
 def _parallel_floor(repeats):
-    """Two copies of CPU_JOB at once against twice one copy alone: the ratio two workers
-    that shared nothing but the machine would reach on it (0.5 on two free cores)."""
+    """Two copies of CPU_JOB at once against twice one copy alone: the ratio two CPU-bound
+    workers that shared nothing but the machine would reach on it (0.5 on two free cores;
+    a worker that also waits on its loop can do better)."""
     alone, together = [], []
     for _ in range(repeats):
         alone.append(_run_jobs(1))
