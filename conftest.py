@@ -8,11 +8,14 @@ lock. The `ros2` daemons the session started in its domains are stopped at its e
 """
 
 import contextlib
+import faulthandler
 import os
 import shutil
 import signal
 import socket
 import subprocess
+import sys
+import threading
 import time
 
 import domain_coordinator
@@ -58,6 +61,58 @@ def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (reserved by domain_coordinator)"
 
 
+# No test of the suite takes a tenth of this (README, "On a fresh machine"): one that runs
+# this long is hung. It fails with every thread's stack in its report, and if it still does
+# not end (a wait no Python signal can interrupt) the session ends SESSION_HANG_GRACE later,
+# its processes killed, so that CI says where it hung instead of running out of time mute.
+# (TEST_HANG_LIMIT / SESSION_HANG_GRACE in the environment: the guard's own test sets them)
+TEST_HANG_LIMIT = float(os.environ.get('TEST_HANG_LIMIT', 600.0))  # s
+SESSION_HANG_GRACE = float(os.environ.get('SESSION_HANG_GRACE', 120.0))  # s
+
+
+class HungTest(Exception):
+    pass
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """The hang guard above, around each test's setup, call and teardown."""
+    if threading.current_thread() is not threading.main_thread():  # no signals there
+        yield
+        return
+
+    def hung(signum, frame):
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        raise HungTest(f'{item.nodeid}: still running after {TEST_HANG_LIMIT:g} s, hung '
+                       '(every thread\'s stack is in the captured stderr)')
+
+    backstop = threading.Timer(TEST_HANG_LIMIT + SESSION_HANG_GRACE, _end_hung_session,
+                               (item.config, item.nodeid))
+    backstop.daemon = True
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.setitimer(signal.ITIMER_REAL, TEST_HANG_LIMIT)
+    backstop.start()
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        backstop.cancel()
+
+
+def _end_hung_session(config, nodeid):
+    capture = config.pluginmanager.getplugin('capturemanager')
+    if capture is not None:
+        capture.suspend_global_capture(in_=True)  # to the real stderr: the session ends
+    print(f'{nodeid}: hung beyond its failure; every thread\'s stack, then the session '
+          'ends with its processes killed', file=sys.stderr, flush=True)
+    faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+    for registry in list(_live_registries):
+        registry.kill_all()
+    sys.stderr.flush()
+    os._exit(1)
+
+
 def pytest_terminal_summary(terminalreporter):
     """What tests measured (their `record_property('measured', text)`), after the results:
     the reports carry it from pytest-xdist's workers too."""
@@ -91,6 +146,7 @@ class Processes:
 
     def __init__(self):
         self._children = []
+        _live_registries.add(self)
 
     def start(self, cmd, **kwargs):
         kwargs.setdefault('stdout', subprocess.PIPE)
@@ -117,10 +173,49 @@ class Processes:
     def stop_all(self):
         for process in reversed(self._children):
             self.stop(process)
-            try:  # the group may still hold grandchildren
+        self.kill_all()  # the groups may still hold grandchildren
+        _live_registries.discard(self)
+
+    def kill_all(self):
+        for process in self._children:
+            try:
                 os.killpg(process.pid, signal.SIGKILL)
             except (ProcessLookupError, PermissionError):
                 pass
+
+
+_live_registries = set()  # the Processes of running tests, for _end_hung_session
+
+
+class OutputLines:
+    """A process's output lines, read by a thread as they come: a test that waits for a
+    line polls them with a deadline and cannot block on a read that never returns."""
+
+    def __init__(self, process):
+        self.lines = []
+        self._thread = threading.Thread(target=self._read, args=(process,), daemon=True)
+        self._thread.start()
+
+    def _read(self, process):
+        for line in process.stdout:
+            self.lines.append(line.rstrip('\n'))
+
+    def wait_for(self, found, timeout=20.0):
+        """Poll until `found(lines)` (or, for a text, a line containing it); its last value."""
+        if isinstance(found, str):
+            text = found
+            found = lambda lines: any(text in line for line in lines)  # noqa: E731
+        return _wait_until(lambda: found(list(self.lines)), timeout)
+
+    def text(self):
+        self._thread.join(5)  # the rest of the output, once the process has ended
+        return '\n'.join(self.lines)
+
+
+@pytest.fixture
+def output_lines():
+    """`output_lines(process)`: an OutputLines of a process started with stdout=PIPE."""
+    return OutputLines
 
 
 @pytest.fixture

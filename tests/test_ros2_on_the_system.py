@@ -87,18 +87,37 @@ def ros2_daemon(own_domain):
     assert ros2('daemon', 'status').stdout == 'The daemon is not running\n'
 
 
+class LiveSystem:
+    """The module's sim and smc processes and their logs, for a failure to describe."""
+
+    def __init__(self, log_dir):
+        self.log_dir = log_dir
+        self.processes = {}
+
+    def start(self, package, name, extra):
+        with open(self.log_dir / f'{name}.log', 'w') as log:
+            self.processes[name] = subprocess.Popen(
+                [executable(package, name), '--ros-args', '-r', f'__ns:={NS}', *extra],
+                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def describe(self):
+        """Whether each process still runs, and the end of its log."""
+        return '\n'.join(
+            f'{name}: {"running" if p.poll() is None else f"ended with {p.returncode}"}; its '
+            f'log ends: {(self.log_dir / f"{name}.log").read_text()[-800:]!r}'
+            for name, p in self.processes.items())
+
+
 @pytest.fixture(scope='module')
-def live_system(ros2_daemon):
+def live_system(ros2_daemon, tmp_path_factory):
     """A realtime sim (1 kHz) and an smc in namespace /live, for the whole module."""
-    started = []
-    for package, name, extra in (('cyl_arm_sim', 'sim', ['-p', 'scenario:=1khz']),
-                                 ('cyl_arm_smc', 'smc', [])):
-        started.append(subprocess.Popen(
-            [executable(package, name), '--ros-args', '-r', f'__ns:={NS}', *extra],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+    live = LiveSystem(tmp_path_factory.mktemp('live'))
+    started = live.processes.values()
     try:
+        live.start('cyl_arm_sim', 'sim', ['-p', 'scenario:=1khz'])
+        live.start('cyl_arm_smc', 'smc', [])
         wait_for_daemon_graph(live_graph_missing, START_TIMEOUT, 'the live sim and smc')
-        yield
+        yield live
     finally:
         for process in started:
             os.killpg(process.pid, signal.SIGINT)
@@ -184,34 +203,34 @@ def test_topic_info_shows_the_realtime_joint_states_qos(live_system):
 
 
 # -- what a user does with them -------------------------------------------------------------------
-def test_hz_reports_the_realtime_rate(live_system):
-    hz = subprocess.Popen(['ros2', 'topic', 'hz', f'{NS}/joint_states', '--window', '500'],
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                          start_new_session=True)
-    reports, lines = [], []
-    deadline = time.monotonic() + COMMAND_TIMEOUT
-    try:
-        while len(reports) < 2 and time.monotonic() < deadline and hz.poll() is None:
-            lines.append(hz.stdout.readline())
-            match = re.fullmatch(r'\tmin: ([0-9.]+)s max: ([0-9.]+)s std dev: [0-9.]+s '
-                                 r'window: (\d+)\n', lines[-1])
-            if match and len(lines) > 1:
-                rate = re.fullmatch(r'average rate: ([0-9.]+)\n', lines[-2]).group(1)
-                reports.append((float(rate), *map(float, match.groups())))
-    finally:
-        os.killpg(hz.pid, signal.SIGINT)
-        hz.communicate(timeout=20)
-    assert len(reports) == 2, ''.join(lines)
+HZ_REPORT = re.compile(r'average rate: ([0-9.]+)\n\tmin: ([0-9.]+)s max: ([0-9.]+)s '
+                       r'std dev: [0-9.]+s window: (\d+)\n')
+
+
+def test_hz_reports_the_realtime_rate(live_system, processes, output_lines):
+    hz = processes.start(['ros2', 'topic', 'hz', f'{NS}/joint_states', '--window', '500'])
+    output = output_lines(hz)
+
+    def reports(lines):
+        return [tuple(map(float, match.groups()))
+                for match in HZ_REPORT.finditer(''.join(line + '\n' for line in lines))]
+    # hz prints nothing while no message comes: the wait is on its lines, with a deadline
+    arrived = output.wait_for(lambda lines: len(reports(lines)) >= 2, COMMAND_TIMEOUT)
+    assert arrived, (f'no two rate reports from ros2 topic hz in {COMMAND_TIMEOUT:g} s; it '
+                     f'printed {output.lines!r}, and of the live system: '
+                     f'{live_system.describe()}')
+    processes.stop(hz)
     # The rate is what hz's own subscription received over wall time (the sim's rate is
     # checked over simulated-time stamps in test_sim_node): the mean of the window's
     # intervals lies between its shortest and its longest, which hz prints to the
     # millisecond as ros2cli does (each stands for ± 0.5 ms: a fresh-clone run saw a rate of
     # 1000.902 with both printed as 0.001 s), and its rate to the thousandth.
-    for rate, shortest, longest, window in reports:
+    printed = reports(output.lines)[:2]
+    for rate, shortest, longest, window in printed:
         assert 0 < window <= 500
         fastest = 1.0 / (shortest - PRINTED_HALF) if shortest > PRINTED_HALF else math.inf
         slowest = 1.0 / (longest + PRINTED_HALF)
-        assert slowest <= rate + 0.0005 and rate - 0.0005 <= fastest, reports
+        assert slowest <= rate + 0.0005 and rate - 0.0005 <= fastest, printed
 
 
 def test_param_set_refused_keeps_the_old_value(live_system):

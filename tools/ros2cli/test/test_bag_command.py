@@ -77,26 +77,6 @@ class Talker:
             self.executor = None
 
 
-class Output:
-    """Collects a process's output lines in a thread; `wait_for(text, timeout)` polls them."""
-
-    def __init__(self, process):
-        self.lines = []
-        self._thread = threading.Thread(target=self._read, args=(process,), daemon=True)
-        self._thread.start()
-
-    def _read(self, process):
-        for line in process.stdout:
-            self.lines.append(line.rstrip('\n'))
-
-    def wait_for(self, text, wait_until, timeout=20.0):
-        return wait_until(lambda: any(text in line for line in self.lines), timeout)
-
-    def text(self):
-        self._thread.join(5)
-        return '\n'.join(self.lines)
-
-
 @pytest.fixture
 def talker(ros_context):
     node = None
@@ -110,13 +90,13 @@ def talker(ros_context):
         node.stop()
 
 
-def record(processes, wait_until, bag, *options, seconds=2.0):
+def record(processes, output_lines, bag, *options, seconds=2.0):
     """`ros2 bag record` the talker's topics for `seconds` after subscribing, then SIGINT."""
     recorder = processes.start([ROS2, 'bag', 'record', '-o', str(bag), JOINTS, COMMANDS,
                                 *options])
-    output = Output(recorder)
+    output = output_lines(recorder)
     for topic in (JOINTS, COMMANDS):
-        assert output.wait_for(f"Subscribed to topic '{topic}'", wait_until), output.text()
+        assert output.wait_for(f"Subscribed to topic '{topic}'"), output.text()
     time.sleep(seconds)
     return recorder, output
 
@@ -216,10 +196,10 @@ def play(processes, ros_context, wait_until, bag, expected, *options, timeout=30
 
 
 def test_record_is_read_by_rosbags_and_mcap_ros2_and_info(tmp_path, processes, talker,
-                                                         wait_until, ros2):
+                                                         output_lines, ros2):
     talk = talker()
     bag = tmp_path / 'live'
-    recorder, output = record(processes, wait_until, bag)
+    recorder, output = record(processes, output_lines, bag)
     assert processes.stop(recorder) == 0
     talk.stop()
     log = output.text()
@@ -289,12 +269,12 @@ def test_play_is_heard_in_another_process_with_the_recorded_timing(tmp_path, pro
     assert took >= 2.0  # recorded: 2.0 s
 
 
-def test_kill_9_then_reindex(tmp_path, processes, talker, wait_until, ros2):
+def test_kill_9_then_reindex(tmp_path, processes, talker, output_lines, ros2):
     talker()
     bag = tmp_path / 'crashed'
     config = tmp_path / 'mcap.yaml'
     config.write_text('chunkSize: 4096\n')
-    recorder, _ = record(processes, wait_until, bag, '--storage-config-file', str(config),
+    recorder, _ = record(processes, output_lines, bag, '--storage-config-file', str(config),
                          seconds=1.5)
     os.killpg(recorder.pid, signal.SIGKILL)
     recorder.wait(5)
@@ -311,12 +291,12 @@ def test_kill_9_then_reindex(tmp_path, processes, talker, wait_until, ros2):
 
 
 def test_split_by_size_plays_back_whole(tmp_path, processes, talker, ros_context,
-                                        wait_until, ros2):
+                                        output_lines, wait_until, ros2):
     talk = talker(width=100)  # 800-byte commands
     bag = tmp_path / 'split'
     config = tmp_path / 'mcap.yaml'
     config.write_text('chunkSize: 4096\n')
-    recorder, _ = record(processes, wait_until, bag, '--max-bag-size', '12000',
+    recorder, _ = record(processes, output_lines, bag, '--max-bag-size', '12000',
                          '--storage-config-file', str(config), seconds=1.5)
     assert processes.stop(recorder) == 0
     talk.stop()
