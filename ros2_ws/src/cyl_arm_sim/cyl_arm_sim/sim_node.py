@@ -29,6 +29,8 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -116,8 +118,13 @@ class SimNode(Node):
             Float64MultiArray, COMMANDS, self.command_callback, COMMAND_QOS, raw=True)
         self.reset_service = self.create_service(Trigger, SIM_RESET, self.reset_callback)
         self.latest_command = [0.0, 0.0, 0.0]
-        self.resend_timer = self.create_timer(LOCKSTEP_RESEND_AFTER / 2, self.resend_callback)
-        self.match_timer = self.create_timer(MATCH_CHECK_PERIOD, self.match_callback)
+        # The timers run on the steady clock, as the periods they count (time.monotonic):
+        # on the node's clock (system time) a step back of the wall clock would stall them.
+        self._steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        self.resend_timer = self.create_timer(LOCKSTEP_RESEND_AFTER / 2, self.resend_callback,
+                                              clock=self._steady)
+        self.match_timer = self.create_timer(MATCH_CHECK_PERIOD, self.match_callback,
+                                             clock=self._steady)
 
         self._start_mode()
         length = (f'episode {self.get_parameter("duration").value:g} s' if self.sim.config.steps
@@ -185,7 +192,7 @@ class SimNode(Node):
         if self.mode == 'realtime':
             self._wall_start = time.monotonic() - self.sim.t
             period = max(self.sim.config.dt, MIN_TIMER_PERIOD)
-            self.timer = self.create_timer(period, self.realtime_callback)
+            self.timer = self.create_timer(period, self.realtime_callback, clock=self._steady)
             self.publish_state()
         elif self.get_parameter('autostart').value or self.sim.k > 0:
             self.publish_state()
