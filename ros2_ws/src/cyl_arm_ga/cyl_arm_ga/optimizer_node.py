@@ -11,7 +11,6 @@ against the twin's to 1e-9 relative; a mismatch fails the run loudly.
 from datetime import datetime
 import math
 import os
-import signal
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -44,6 +43,8 @@ from cyl_arm_ga.run_directory import RunDirectoryError
 from cyl_arm_ga.run_start import DEFAULT_REFERENCE
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import summary
+from cyl_arm_ga.stop_signals import Stop
+from cyl_arm_ga.stop_signals import StopSignals
 from cyl_arm_sim.model import MODELS
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_sim.spin import make_executor
@@ -56,10 +57,6 @@ EVALUATIONS = ('twin', 'ros')
 VERIFY = ('none', 'final', 'improvements')
 RECORD = ('none', 'best', 'all')
 OBJECTIVES = ('ise', 'pareto')
-
-
-class Stop(Exception):
-    """SIGINT or SIGTERM: end cleanly, keeping the checkpoint."""
 
 
 class SettingsError(ValueError):
@@ -344,22 +341,18 @@ def _stopped(stop, run):
     return 130
 
 
-def _raise_stop(signum, frame):
-    raise Stop(signal.Signals(signum).name)
-
-
 def main(args=None):
     # Our own handlers: SIGINT/SIGTERM end the run through the same clean path.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _raise_stop)
-    signal.signal(signal.SIGTERM, _raise_stop)
+    signals = StopSignals()
+    signals.install()
     node = None
     run = None
     code = 0
     try:
         node = OptimizerNode()
         settings = node.settings()
-        executor = make_executor(node.context)
+        executor = signals.guarded(make_executor(node.context))
         executor.add_node(node)
         run = make_run(node, executor, settings, out=lambda text: print(text, flush=True))
         run.open()
@@ -387,8 +380,7 @@ def main(args=None):
             raise
         code = _stopped(stop, run)
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signals.ignore()
         if run is not None:
             run.close()
         if node is not None:
