@@ -61,10 +61,10 @@ def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (reserved by domain_coordinator)"
 
 
-# No test of the suite takes a tenth of this (README, "On a fresh machine"): one that runs
-# this long is hung. It fails with every thread's stack in its report, and if it still does
-# not end (a wait no Python signal can interrupt) the session ends SESSION_HANG_GRACE later,
-# its processes killed, so that CI says where it hung instead of running out of time mute.
+# Six times the suite's longest test (101 s in a fresh-clone run, tenth session): a test
+# that runs this long is hung. It fails with every thread's stack in its report, and if it
+# still does not end (a wait no Python signal can interrupt) the session ends
+# SESSION_HANG_GRACE later, its processes killed: CI says where it hung instead of timing out.
 # (TEST_HANG_LIMIT / SESSION_HANG_GRACE in the environment: the guard's own test sets them)
 TEST_HANG_LIMIT = float(os.environ.get('TEST_HANG_LIMIT', 600.0))  # s
 SESSION_HANG_GRACE = float(os.environ.get('SESSION_HANG_GRACE', 120.0))  # s
