@@ -87,46 +87,56 @@ def ros2_daemon(own_domain):
     assert ros2('daemon', 'status').stdout == 'The daemon is not running\n'
 
 
-class LiveSystem:
-    """The module's sim and smc processes and their logs, for a failure to describe."""
+class LoggedNodes:
+    """Node processes in one namespace, their output in log files, for a failure to say
+    whether each still runs and what it logged last (e.g. a realtime loop that diverged)."""
 
-    def __init__(self, log_dir):
+    def __init__(self, log_dir, namespace):
         self.log_dir = log_dir
+        self.namespace = namespace
         self.processes = {}
 
-    def start(self, package, name, extra):
+    def start(self, package, name, *parameters):
         with open(self.log_dir / f'{name}.log', 'w') as log:
             self.processes[name] = subprocess.Popen(
-                [executable(package, name), '--ros-args', '-r', f'__ns:={NS}', *extra],
-                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}',
+                 *parameters], stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def describe(self):
-        """Whether each process still runs, and the end of its log."""
         return '\n'.join(
             f'{name}: {"running" if p.poll() is None else f"ended with {p.returncode}"}; its '
             f'log ends: {(self.log_dir / f"{name}.log").read_text()[-800:]!r}'
             for name, p in self.processes.items())
 
-
-@pytest.fixture(scope='module')
-def live_system(ros2_daemon, tmp_path_factory):
-    """A realtime sim (1 kHz) and an smc in namespace /live, for the whole module."""
-    live = LiveSystem(tmp_path_factory.mktemp('live'))
-    started = live.processes.values()
-    try:
-        live.start('cyl_arm_sim', 'sim', ['-p', 'scenario:=1khz'])
-        live.start('cyl_arm_smc', 'smc', [])
-        wait_for_daemon_graph(live_graph_missing, START_TIMEOUT, 'the live sim and smc')
-        yield live
-    finally:
-        for process in started:
-            os.killpg(process.pid, signal.SIGINT)
-        for process in started:
+    def stop(self):
+        for process in self.processes.values():
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGINT)
+        for process in self.processes.values():
             try:
                 process.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 os.killpg(process.pid, signal.SIGKILL)
                 process.wait(timeout=10)
+
+
+@pytest.fixture(scope='module')
+def live_system(ros2_daemon, tmp_path_factory):
+    """A realtime sim (1 kHz) and an smc in namespace /live, for the whole module.
+
+    Its loop can diverge: a realtime plant runs on with the last command while its
+    controller waits for a CPU (in a run of this module the loop diverged at t = 163 s,
+    during the `--no-daemon` storm, and hz then heard nothing). The tests here use its
+    graph, parameters and reset service; those that need states flowing use the still sim
+    below (or reset it first)."""
+    live = LoggedNodes(tmp_path_factory.mktemp('live'), NS)
+    try:
+        live.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz')
+        live.start('cyl_arm_smc', 'smc')
+        wait_for_daemon_graph(live_graph_missing, START_TIMEOUT, 'the live sim and smc')
+        yield live
+    finally:
+        live.stop()
 
 
 # -- the graph, every time ----------------------------------------------------------------------
@@ -173,13 +183,17 @@ def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
 
 
 @pytest.fixture
-def still_sim(ros2_daemon, processes):
+def still_sim(ros2_daemon, tmp_path):
     """A realtime sim that cannot diverge (no gravity, no controller: the arm stays put)."""
-    processes.start([executable('cyl_arm_sim', 'sim'), '--ros-args', '-r', '__ns:=/still',
-                     '-p', 'scenario:=1khz', '-p', 'g:=0.0'])
-    wait_for_daemon_graph(
-        lambda node: [] if node.count_publishers('/still/joint_states') else ['its states'],
-        START_TIMEOUT, 'the still sim')
+    still = LoggedNodes(tmp_path, '/still')
+    try:
+        still.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz', '-p', 'g:=0.0')
+        wait_for_daemon_graph(
+            lambda node: [] if node.count_publishers('/still/joint_states') else ['its states'],
+            START_TIMEOUT, 'the still sim')
+        yield still
+    finally:
+        still.stop()
 
 
 def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim):
@@ -207,8 +221,8 @@ HZ_REPORT = re.compile(r'average rate: ([0-9.]+)\n\tmin: ([0-9.]+)s max: ([0-9.]
                        r'std dev: [0-9.]+s window: (\d+)\n')
 
 
-def test_hz_reports_the_realtime_rate(live_system, processes, output_lines):
-    hz = processes.start(['ros2', 'topic', 'hz', f'{NS}/joint_states', '--window', '500'])
+def test_hz_reports_the_realtime_rate(still_sim, processes, output_lines):
+    hz = processes.start(['ros2', 'topic', 'hz', '/still/joint_states', '--window', '500'])
     output = output_lines(hz)
 
     def reports(lines):
@@ -217,8 +231,7 @@ def test_hz_reports_the_realtime_rate(live_system, processes, output_lines):
     # hz prints nothing while no message comes: the wait is on its lines, with a deadline
     arrived = output.wait_for(lambda lines: len(reports(lines)) >= 2, COMMAND_TIMEOUT)
     assert arrived, (f'no two rate reports from ros2 topic hz in {COMMAND_TIMEOUT:g} s; it '
-                     f'printed {output.lines!r}, and of the live system: '
-                     f'{live_system.describe()}')
+                     f'printed {output.lines!r}, and of the still sim: {still_sim.describe()}')
     processes.stop(hz)
     # The rate is what hz's own subscription received over wall time (the sim's rate is
     # checked over simulated-time stamps in test_sim_node): the mean of the window's

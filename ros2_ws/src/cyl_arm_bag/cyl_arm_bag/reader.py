@@ -164,7 +164,7 @@ class BagReader:
                 streams.append(
                     ((message.log_time, order, index, channel.topic, message)
                      for index, (_, channel, message) in enumerate(reader.iter_messages(
-                         topics=topics, start_time=start_time, end_time=end_time,
+                         topics=topics, starting_at=start_time, ending_before=end_time,
                          log_time_order=True))))
             for _, _, _, topic, message in heapq.merge(*streams):
                 yield BagMessage(topic, message.data, message.log_time, message.publish_time)
