@@ -22,7 +22,9 @@ from cyl_arm_ros2.api import daemon
 NS = '/live'
 START_TIMEOUT = 120.0  # the first start after a build compiles the numba kernels
 COMMAND_TIMEOUT = 60.0
-LOST_NOTICE = 'A message was lost!!!'
+# ros2cli's report of a message-lost event, as it prints it before a message
+LOST_NOTICES = re.compile(r'(A message was lost!!!\n\ttotal count change:\d+\n'
+                          r'\ttotal count: \d+---\n)*')
 PRINTED_HALF = 0.0005  # s: half the last digit of hz's min and max
 NODES = [f'{NS}/sim', f'{NS}/smc']
 TOPICS = ['/live/effort_controller/commands', '/live/joint_states', '/live/sim/status',
@@ -36,10 +38,13 @@ def ros2(*args, timeout=COMMAND_TIMEOUT):
 
 
 def only_message(echo_output):
-    """The one YAML document `ros2 topic echo --once` printed: no lost-message notice."""
-    assert LOST_NOTICE not in echo_output, echo_output
-    assert echo_output.count('---\n') == 1 and echo_output.endswith('---\n'), echo_output
-    return yaml.safe_load(echo_output[:-len('---\n')])
+    """The one YAML document `ros2 topic echo --once` printed, and how many lost-message
+    notices came before it (a 1 kHz writer can outrun a reader whose process is starting:
+    ros2cli reports those losses as they are, and so does this project's `ros2`)."""
+    notices = LOST_NOTICES.match(echo_output).group(0)
+    message = echo_output[len(notices):]
+    assert message.count('---\n') == 1 and message.endswith('---\n'), echo_output
+    return yaml.safe_load(message[:-len('---\n')]), notices.count('A message was lost')
 
 
 def wait_for_daemon_graph(missing, timeout, what):
@@ -196,15 +201,19 @@ def still_sim(ros2_daemon, tmp_path):
         still.stop()
 
 
-def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim):
+def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim, record_property):
+    noticed = []
     for run in range(20):
         result = ros2('topic', 'echo', '/still/joint_states', '--once')
         assert result.returncode == 0, f'run {run + 1}: {result}'
-        message = only_message(result.stdout)
+        message, notices = only_message(result.stdout)
+        noticed += [notices] if notices else []
         assert message['name'] == ['theta1', 'q2', 'q3']
         assert len(message['position']) == len(message['velocity']) == 3
         assert len(message['effort']) == 3
         assert set(message['header']['stamp']) == {'sec', 'nanosec'}
+    record_property('measured', f'ros2 topic echo --once of the 1 kHz states: {len(noticed)} '
+                                f'of 20 printed lost-message notices first {noticed}')
 
 
 def test_topic_info_shows_the_realtime_joint_states_qos(live_system):
@@ -280,7 +289,7 @@ def test_service_call_resets_the_sim(live_system):
     assert 'success=True' in result.stdout
     # volatile: only states published from now on
     echo = ros2('topic', 'echo', f'{NS}/joint_states', '--once')
-    stamp = only_message(echo.stdout)['header']['stamp']
+    stamp = only_message(echo.stdout)[0]['header']['stamp']
     assert stamp['sec'] < 5  # it restarted from t = 0 (it had been running for longer)
 
 
