@@ -8,6 +8,7 @@ time (the node's ROS time when `use_sim_time` is set), `publish_time` its source
 """
 
 import re
+import threading
 import time
 
 from cyl_arm_bag import definitions
@@ -28,7 +29,7 @@ class Recorder:
     `include` / `exclude`: regexes of topic names to record / not to record (when `topics` is
     None). Hidden topics are skipped unless `include_hidden_topics`. A topic enters the bag
     once it has a publisher (so that the subscription matches its QoS); requested topics that
-    do not exist yet are waited for.
+    do not exist yet are waited for. The node may already be spinning in another thread.
     """
 
     def __init__(self, node, writer, topics=None, include=None, exclude=None,
@@ -41,9 +42,13 @@ class Recorder:
         self._include_hidden = include_hidden_topics
         self._callback_group = callback_group
         self._subscriptions = {}
+        # the timer's discovery may run in a spinning thread while the first one runs here:
+        # unserialized, both would subscribe to a topic and every message would be written twice
+        self._discovery_lock = threading.Lock()
         self._logger = node.get_logger()
-        self._timer = node.create_timer(polling_interval, self._discover,
-                                        callback_group=callback_group)
+        with self._discovery_lock:  # a first tick waits until the timer is known
+            self._timer = node.create_timer(polling_interval, self._discover,
+                                            callback_group=callback_group)
         self._discover()
 
     def _absolute(self, topic):
@@ -70,8 +75,11 @@ class Recorder:
         return self._include_hidden or not is_hidden(topic)
 
     def _discover(self):
-        if self._timer is None:
-            return
+        with self._discovery_lock:
+            if self._timer is not None:
+                self._discover_new_topics()
+
+    def _discover_new_topics(self):
         for topic, types in self._node.get_topic_names_and_types():
             if topic in self._subscriptions or not self._wanted(topic) or not types:
                 continue
@@ -122,7 +130,8 @@ class Recorder:
 
     def stop(self):
         """Stop discovering and receiving (the writer stays open)."""
-        self._stop_discovery()
+        with self._discovery_lock:
+            self._stop_discovery()
         for subscription in self._subscriptions.values():
             if subscription is not None:
                 self._node.destroy_subscription(subscription)

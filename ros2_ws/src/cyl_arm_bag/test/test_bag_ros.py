@@ -91,6 +91,42 @@ def test_recorder_records_live_topics_with_their_publishers_qos(tmp_path, ros_co
         assert 0 <= message.log_time - message.publish_time < 10**9  # receive after source
 
 
+def test_a_recorder_on_a_spinning_node_subscribes_to_a_topic_once(tmp_path, ros_context,
+                                                                 wait_until):
+    talker = rclpy.create_node('talker', context=ros_context)
+    talker.create_publisher(JointState, '/joint_states', 7)
+    recorder_node = rclpy.create_node('recorder', context=ros_context)
+    assert wait_until(lambda: recorder_node.count_publishers('/joint_states'), 15), (
+        'the recorder node never saw the talker')
+    # Each discovery that has found the topic unsubscribed waits (up to 1 s) for a second one
+    # to get as far: the polling timer (0.1 s) fires in the spinning thread meanwhile, so
+    # discoveries that are not serialized would both subscribe.
+    lookup, callers = recorder_node.get_publishers_info_by_topic, []
+    both_found_it = threading.Barrier(2, timeout=1.0)
+
+    def overlapping_lookup(topic):
+        callers.append(threading.current_thread().name)
+        try:
+            both_found_it.wait()
+        except threading.BrokenBarrierError:
+            pass
+        return lookup(topic)
+
+    recorder_node.get_publishers_info_by_topic = overlapping_lookup
+    writer = BagWriter(tmp_path / 'spinning')
+    spinner = Spinner(ros_context, recorder_node)
+    try:
+        recorder = Recorder(recorder_node, writer, topics=['/joint_states'])
+        assert wait_until(lambda: recorder.all_subscribed, 15), recorder.subscribed_topics
+        subscriptions = [s for s in recorder_node.subscriptions
+                         if s.topic_name == '/joint_states']
+        assert len(subscriptions) == 1, f'{len(subscriptions)} subscriptions by {callers}'
+        recorder.stop()
+    finally:
+        spinner.stop()
+        writer.close()
+
+
 def test_player_republishes_the_recorded_bytes_with_recorded_timing(tmp_path, ros_context,
                                                                     wait_until):
     start = time.time_ns()
