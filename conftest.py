@@ -226,6 +226,14 @@ def processes():
     registry.stop_all()
 
 
+@pytest.fixture(scope='module')
+def module_processes():
+    """`processes` for a module's fixtures: all are ended after the module's last test."""
+    registry = Processes()
+    yield registry
+    registry.stop_all()
+
+
 @pytest.fixture
 def ros_context():
     """An rclpy context of the test's own, shut down afterwards."""

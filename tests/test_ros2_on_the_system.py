@@ -94,18 +94,20 @@ def ros2_daemon(own_domain):
 
 class LoggedNodes:
     """Node processes in one namespace, their output in log files, for a failure to say
-    whether each still runs and what it logged last (e.g. a realtime loop that diverged)."""
+    whether each still runs and what it logged last (e.g. a realtime loop that diverged).
+    They are started through `processes`, which ends them."""
 
-    def __init__(self, log_dir, namespace):
+    def __init__(self, log_dir, namespace, processes):
         self.log_dir = log_dir
         self.namespace = namespace
+        self._registry = processes
         self.processes = {}
 
     def start(self, package, name, *parameters):
         with open(self.log_dir / f'{name}.log', 'w') as log:
-            self.processes[name] = subprocess.Popen(
+            self.processes[name] = self._registry.start(
                 [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}',
-                 *parameters], stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                 *parameters], stdout=log)
 
     def describe(self):
         return '\n'.join(
@@ -113,20 +115,9 @@ class LoggedNodes:
             f'log ends: {(self.log_dir / f"{name}.log").read_text()[-800:]!r}'
             for name, p in self.processes.items())
 
-    def stop(self):
-        for process in self.processes.values():
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGINT)
-        for process in self.processes.values():
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=10)
-
 
 @pytest.fixture(scope='module')
-def live_system(ros2_daemon, tmp_path_factory):
+def live_system(ros2_daemon, module_processes, tmp_path_factory):
     """A realtime sim (1 kHz) and an smc in namespace /live, for the whole module.
 
     Its loop can diverge: a realtime plant runs on with the last command while its
@@ -134,14 +125,11 @@ def live_system(ros2_daemon, tmp_path_factory):
     during the `--no-daemon` storm, and hz then heard nothing). The tests here use its
     graph, parameters and reset service; those that need states flowing use the still sim
     below (or reset it first)."""
-    live = LoggedNodes(tmp_path_factory.mktemp('live'), NS)
-    try:
-        live.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz')
-        live.start('cyl_arm_smc', 'smc')
-        wait_for_daemon_graph(live_graph_missing, START_TIMEOUT, 'the live sim and smc')
-        yield live
-    finally:
-        live.stop()
+    live = LoggedNodes(tmp_path_factory.mktemp('live'), NS, module_processes)
+    live.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz')
+    live.start('cyl_arm_smc', 'smc')
+    wait_for_daemon_graph(live_graph_missing, START_TIMEOUT, 'the live sim and smc')
+    return live
 
 
 # -- the graph, every time ----------------------------------------------------------------------
@@ -188,17 +176,14 @@ def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
 
 
 @pytest.fixture
-def still_sim(ros2_daemon, tmp_path):
+def still_sim(ros2_daemon, processes, tmp_path):
     """A realtime sim that cannot diverge (no gravity, no controller: the arm stays put)."""
-    still = LoggedNodes(tmp_path, '/still')
-    try:
-        still.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz', '-p', 'g:=0.0')
-        wait_for_daemon_graph(
-            lambda node: [] if node.count_publishers('/still/joint_states') else ['its states'],
-            START_TIMEOUT, 'the still sim')
-        yield still
-    finally:
-        still.stop()
+    still = LoggedNodes(tmp_path, '/still', processes)
+    still.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz', '-p', 'g:=0.0')
+    wait_for_daemon_graph(
+        lambda node: [] if node.count_publishers('/still/joint_states') else ['its states'],
+        START_TIMEOUT, 'the still sim')
+    return still
 
 
 def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim, record_property):
