@@ -1,5 +1,7 @@
 """The controller presets of SPEC 2, read from the shipped parameter files in `config/`."""
 
+import math
+
 import yaml
 
 from cyl_arm_sim.scenarios import config_path
@@ -36,24 +38,49 @@ def parameters_from_file(path):
     return flat
 
 
-def config_from_parameters(values, source='parameters'):
-    """ControllerConfig from flat parameter values (gains, law, boundary layer, fuzzy)."""
+NO_TORQUE_LIMIT = (math.inf, math.inf, math.inf)
+
+
+def torque_limit_from_parameter(values):
+    """The core's torque limits of a `torque_limit` parameter: 3 values, 0 meaning none."""
+    problem = 'torque_limit needs 3 finite values >= 0 (0: none), got'
+    try:
+        limits = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise ValueError(f'{problem} {values!r}') from None
+    if len(limits) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in limits):
+        raise ValueError(f'{problem} {limits}')
+    return tuple(v if v > 0.0 else math.inf for v in limits)
+
+
+def torque_limit_parameter(limits):
+    """The `torque_limit` parameter of the core's limits (inf: none, written 0)."""
+    return [float(v) if math.isfinite(v) else 0.0 for v in limits]
+
+
+def config_from_parameters(values, source=None):
+    """ControllerConfig from flat parameter values (gains, law, boundary layer, fuzzy,
+    torque_limit); errors name `source` (a file) when given."""
+    where = f'{source}: ' if source else ''
     missing = [name for name in GENE_NAMES if name not in values]
     if missing:
-        raise ValueError(f'{source}: missing {", ".join(missing)}')
+        raise ValueError(f'{where}missing {", ".join(missing)}')
     genes = []
     for name in GENE_NAMES:
         try:
             genes.append(float(values[name]))
         except (TypeError, ValueError):
-            raise ValueError(f'{source}: {name} must be a number, '
+            raise ValueError(f'{where}{name} must be a number, '
                              f'got {values[name]!r}') from None
-    genes = tuple(genes)
+    try:
+        torque_limit = torque_limit_from_parameter(values.get('torque_limit', (0.0,) * 3))
+    except ValueError as error:
+        raise ValueError(f'{where}{error}') from None
     return ControllerConfig(
-        genes=genes, law=values.get('law', 'smc'),
+        genes=tuple(genes), law=values.get('law', 'smc'),
         boundary_layer=float(values.get('boundary_layer', 0.0)),
         phi_s=float(values.get('fuzzy.phi_s', 0.05)),
-        phi_r=float(values.get('fuzzy.phi_r', 500.0)))
+        phi_r=float(values.get('fuzzy.phi_r', 500.0)), torque_limit=torque_limit)
 
 
 def load_preset(name):
@@ -70,6 +97,8 @@ def write_parameter_file(path, config, comment='', reference=None):
     parameters.update({name: value for name, value in zip(GENE_NAMES, config.genes)})
     if config.law == 'fuzzy_smc':
         parameters['fuzzy'] = {'phi_s': config.phi_s, 'phi_r': config.phi_r}
+    if config.torque_limit != NO_TORQUE_LIMIT:  # what the gains were tuned or chosen under
+        parameters['torque_limit'] = torque_limit_parameter(config.torque_limit)
     if reference is not None:
         parameters['reference'] = {name.removeprefix('reference.'): values
                                    for name, values in sine_parameters(reference).items()}

@@ -60,7 +60,6 @@ from cyl_arm_sim.spin import run_node
 from cyl_arm_sim.wire import JointStateWire
 from cyl_arm_sim.wire import pack_float64_array
 from cyl_arm_smc.laws import control
-from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import ERROR
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.laws import new_state
@@ -84,14 +83,6 @@ class Controller:
 
     def __init__(self, values):
         self.config = config_from_parameters(values)
-        limits = [float(v) for v in values['torque_limit']]
-        if len(limits) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in limits):
-            raise ValueError(f'torque_limit needs 3 finite values >= 0 (0: none), got {limits}')
-        self.config = ControllerConfig(
-            genes=self.config.genes, law=self.config.law,
-            boundary_layer=self.config.boundary_layer, phi_s=self.config.phi_s,
-            phi_r=self.config.phi_r,
-            torque_limit=tuple(v if v > 0.0 else math.inf for v in limits))
         self.reference = reference_table(sines_of_parameters(values))
         model = values['nominal.model']
         if model not in MODELS:

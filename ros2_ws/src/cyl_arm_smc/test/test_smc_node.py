@@ -578,6 +578,8 @@ def test_an_invalid_start_parameter_or_file_exits_non_zero_with_the_reason(
         'c2': ['-p', 'c2:=0.0'],
         'law': ['-p', 'law:=bogus'],
         'c1': ['-p', 'c1:=20'],  # an integer for a double
+        'torque_limit needs 3 finite values >= 0 (0: none), got [1.0, -1.0, 0.0]': [
+            '-p', 'torque_limit:=[1.0, -1.0, 0.0]'],
         'c4 (b2, the ė weight) must be > 0, got 0.0': ['--params-file', str(bad)],
         str(tmp_path / 'missing.yaml'): ['--params-file', str(tmp_path / 'missing.yaml')],
     }
