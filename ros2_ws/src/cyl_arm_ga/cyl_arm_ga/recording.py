@@ -8,6 +8,7 @@ straight from the subscriptions of a node of its own that no executor spins, whe
 drained: by the caller's episode loop (the optimizer) or by a thread of its own (compare).
 """
 
+import collections
 import itertools
 import os
 import threading
@@ -51,6 +52,9 @@ MATCH_TIMEOUT = 10.0  # s for every tapped topic's writer to be matched with the
 # (the smc alone) for its own: under load a recording then held 3 of an episode's 251 states.
 WORKER_OWN_READERS = {JOINT_STATES: 1, COMMANDS: 1}
 DRAIN_PERIOD = 0.002  # s between two drains of the drain thread
+# The smc answers each state with one command, so a complete recording holds at least as
+# many states as commands, less the one state a command may answer from before `open`.
+STATES_BEFORE_OPEN = 1
 
 _tap_numbers = itertools.count(1)
 
@@ -88,6 +92,10 @@ class WorkerTap:
             DiagnosticStatus, topic, lambda _: None, STATUS_QOS)
             for topic in sorted({status for status, _ in self.readers_in_status.values()})}
         self._counts = {}  # status topic -> its newest match counts
+        self.recorded = collections.Counter()  # topic -> messages written into the bag
+        self._answers = [(f'{ns.rstrip("/")}/{JOINT_STATES}', f'{ns.rstrip("/")}/{COMMANDS}')
+                         for ns in namespaces]
+        self._logger = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = None
@@ -116,6 +124,7 @@ class WorkerTap:
         halves are matched, then record: a writer sends a volatile reader only what it
         writes after it knows the reader. What came while matching (a transient-local
         publisher's last sample) is not recorded: the bag holds the episodes from now on."""
+        self._logger = logger
         deadline = time.monotonic() + timeout
         while ((not self.matched() or self.unseen())
                and time.monotonic() < deadline):
@@ -154,6 +163,7 @@ class WorkerTap:
     def _write(self, topic, raw, info):
         received = info.get('received_timestamp') or time.time_ns()
         self.bag.write(topic, raw, received, info.get('source_timestamp') or received)
+        self.recorded[topic] += 1
 
     def _take_all(self, handle_message):
         taken = 0
@@ -168,14 +178,27 @@ class WorkerTap:
                         taken += 1
         return taken
 
+    def states_missing(self):
+        """The workers' state topics that hold fewer states than the commands answering
+        them: states still on their way (a starved reader's transport drops messages, and a
+        reliable writer sends them again only after its next heartbeat, seconds later)."""
+        return [states for states, commands in self._answers
+                if self.recorded[commands] > self.recorded[states] + STATES_BEFORE_OPEN]
+
     def drain_until_quiet(self, quiet=0.3, limit=10.0):
-        """Drain until nothing new arrives for `quiet` seconds (an episode's tail)."""
+        """Drain until nothing new arrives for `quiet` seconds (an episode's tail) and no
+        command is recorded without its state, for `limit` seconds at most."""
         deadline = time.monotonic() + limit
         last = time.monotonic()
-        while time.monotonic() < deadline and time.monotonic() - last < quiet:
+        while time.monotonic() < deadline and (time.monotonic() - last < quiet
+                                               or self.states_missing()):
             if self.drain():
                 last = time.monotonic()
             time.sleep(0.02)
+        if (missing := self.states_missing()) and self._logger is not None:
+            self._logger.warning(
+                f'recording: {", ".join(missing)} still lacks states that commands answered '
+                f'after {limit:g} s; the bag misses them')
 
     def close(self):
         """Stop the drain thread, write what is left and destroy the tap's node."""

@@ -5,12 +5,17 @@ says nothing of the writer seeing it, and a volatile reader gets only what is wr
 the writer knows it (a recording that trusted its own side held 3 of an episode's 251 states
 on a starved machine)."""
 
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 import pytest
 import rclpy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from cyl_arm_bag import BagWriter
 from cyl_arm_ga.recording import WORKER_TOPICS
@@ -115,3 +120,68 @@ def test_a_tap_waits_for_writers_that_do_not_see_it_and_names_them(ros_context, 
         del publishers
         node.destroy_node()
         rclpy.try_shutdown(context=writers_context)
+
+
+class FakeLoop:
+    """A worker's writers in a context of their own (reliable, volatile, deep), and
+    statuses saying every writer sees plenty of readers."""
+
+    def __init__(self, namespace):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('fake_loop', namespace=namespace, context=self.context)
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.writers = {name: self.node.create_publisher(message_class, name, deep)
+                        for name, message_class in WORKER_TOPICS.items() if name != SIM_STATUS}
+        self.states, self.commands = self.writers[JOINT_STATES], self.writers[COMMANDS]
+        for name in (SIM_STATUS, SMC_STATUS):
+            self.node.create_publisher(DiagnosticStatus, name, STATUS_QOS).publish(
+                DiagnosticStatus(name=name, values=[
+                    KeyValue(key=key, value='100')
+                    for status, key in READERS_IN_STATUS.values() if status == name]))
+
+    def publish(self, states, commands):
+        for i in range(states):
+            self.states.publish(JointState(position=[float(i)] * 3))
+        for i in range(commands):
+            self.commands.publish(Float64MultiArray(data=[float(i)] * 3))
+
+    def close(self):
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def test_a_tap_drains_until_every_recorded_command_has_its_state(ros_context, tmp_path,
+                                                                 wait_until):
+    """States that arrive after their commands, later than the quiet period (as a reliable
+    writer's resend after a starved reader dropped them): the drain waits for them; states
+    that never come end the drain at its limit with a warning naming the topic."""
+    namespace = '/tap_answers'
+    loop = FakeLoop(namespace)
+    bag = BagWriter(tmp_path / 'bag')
+    tap = WorkerTap(ros_context, bag, [namespace])
+    logger = Warnings()
+    late = threading.Timer(1.0, loop.publish, args=(6, 0))
+    try:
+        tap.open(sleep_spin, logger, timeout=START_TIMEOUT)
+        assert wait_until(lambda: loop.states.get_subscription_count()
+                          and loop.commands.get_subscription_count(), 15), (
+            'the fake loop never saw the tap')
+        loop.publish(4, 10)
+        late.start()
+        tap.drain_until_quiet(quiet=0.3, limit=15.0)
+        states, commands = f'{namespace}/{JOINT_STATES}', f'{namespace}/{COMMANDS}'
+        assert (tap.recorded[states], tap.recorded[commands]) == (10, 10)
+        assert logger.texts == [], logger.texts
+        loop.publish(0, 3)  # commands whose states never come
+        began = time.monotonic()
+        tap.drain_until_quiet(quiet=0.3, limit=1.0)
+        assert time.monotonic() - began >= 1.0
+        assert tap.recorded[commands] == 13
+        assert len(logger.texts) == 1 and states in logger.texts[0], logger.texts
+        assert 'after 1 s; the bag misses them' in logger.texts[0]
+    finally:
+        late.cancel()
+        tap.close()
+        bag.close()
+        loop.close()
