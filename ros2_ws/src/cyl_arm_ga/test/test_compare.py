@@ -144,6 +144,33 @@ def test_from_bags_rebuilds_the_same_table(report, tmp_path):
     assert (again / 'figures' / 'ga_convergence.png').is_file()
 
 
+def test_from_bags_finds_episodes_a_starved_recorder_received_in_one_burst(report, tmp_path):
+    """The bag again, each worker's messages received at one instant after its scenario (as
+    a starved recorder may get several episodes at once): found by their publish times, the
+    episodes are the same and the table too."""
+    from cyl_arm_bag import BagReader
+    from cyl_arm_bag import BagWriter
+    reader = BagReader(report / 'bag')
+    messages = list(reader.messages())
+    burst = {}  # worker namespace -> the last receive time of its messages
+    for message in messages:
+        if message.topic.startswith('/compare_'):
+            namespace = message.topic.split('/')[1]
+            burst[namespace] = max(burst.get(namespace, 0), message.log_time)
+    with BagWriter(tmp_path / 'burst' / 'bag') as bag:
+        for topic in reader.topics:
+            bag.add_topic(topic.name, topic.type, topic.offered_qos_profiles,
+                          type_description_hash=topic.type_description_hash)
+        for message in messages:
+            namespace = message.topic.split('/')[1]
+            bag.write(message.topic, message.data, burst.get(namespace, message.log_time),
+                      message.publish_time)
+    again = tmp_path / 'again'
+    result = compare('--from-bags', str(tmp_path / 'burst'), '--output-dir', str(again))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert (again / 'metrics.csv').read_text() == (report / 'metrics.csv').read_text()
+
+
 def test_from_bags_refuses_a_bag_without_episodes(tmp_path):
     from cyl_arm_bag import BagWriter
     with BagWriter(tmp_path / 'empty'):

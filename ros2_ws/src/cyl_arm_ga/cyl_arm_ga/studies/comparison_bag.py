@@ -55,10 +55,13 @@ STUDY_TOPICS = {'robustness': '/compare/robustness', 'tradeoff': '/compare/trade
                 'paper_model': '/compare/paper_model'}
 DIAGNOSTIC_TOPICS = {'reference': SMC_REFERENCE, 'error': SMC_TRACKING_ERROR,
                      'surface': SMC_SLIDING_SURFACE}
-# Two subscriptions of one process receive an episode's first state this close together.
+# Episodes are found by when their messages were published (the writers' source times, one
+# host's clock): a starved recorder may receive several episodes' states in one burst, and
+# matched by receive time an episode was once given the 3 states of the one before it.
+# An episode's first state is published this soon after its marker's start (the reset).
 MATCH_TOLERANCE_NS = 200_000_000
-# The smc's diagnostics of an episode arrive after its first state (one process's receive
-# times of two topics may invert by a little).
+# The smc publishes an episode's diagnostics after its first state; a little slack for
+# two processes' reads of the clock.
 JITTER_NS = 1_000_000
 
 
@@ -133,17 +136,17 @@ def bag_path(path):
 
 
 def _segments(messages):
-    """Cut a [(log_time, raw)] stream where a state stamped 0 starts an episode, as
+    """Cut a [(publish_time, raw)] stream where a state stamped 0 starts an episode, as
     RosEpisodeRunner does: a stamp 0 starts anew (a reset), and a resent state (the stamp
     just seen: the lockstep sim repeats a state whose command is overdue) is dropped."""
     segments = []
-    for log_time, raw in messages:
+    for publish_time, raw in messages:
         stamp = stamp_ns(raw)
         if segments and segments[-1] and stamp == stamp_ns(segments[-1][-1][1]):
             continue  # a state published again (its command was overdue), its stamp 0 too
         if stamp == 0 or not segments:
             segments.append([])
-        segments[-1].append((log_time, raw))
+        segments[-1].append((publish_time, raw))
     return segments
 
 
@@ -211,7 +214,7 @@ def read_comparison(paths):
         bags.append(os.path.abspath(path))
         streams = {}
         for message in BagReader(path).messages():
-            streams.setdefault(message.topic, []).append((message.log_time, message.data))
+            streams.setdefault(message.topic, []).append((message.publish_time, message.data))
         text = {topic: [_string(raw) for _, raw in streams.get(topic, [])]
                 for topic in (RUN_TOPIC, EPISODE_TOPIC, GA_TOPIC, *STUDY_TOPICS.values())}
         if not text[EPISODE_TOPIC]:
