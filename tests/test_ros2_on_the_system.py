@@ -101,11 +101,11 @@ class LoggedNodes:
         self.log_dir = log_dir
         self.namespace = namespace
         self._registry = processes
-        self.processes = {}
+        self.nodes = {}  # name -> its process
 
     def start(self, package, name, *parameters):
         with open(self.log_dir / f'{name}.log', 'w') as log:
-            self.processes[name] = self._registry.start(
+            self.nodes[name] = self._registry.start(
                 [executable(package, name), '--ros-args', '-r', f'__ns:={self.namespace}',
                  *parameters], stdout=log)
 
@@ -113,7 +113,7 @@ class LoggedNodes:
         return '\n'.join(
             f'{name}: {"running" if p.poll() is None else f"ended with {p.returncode}"}; its '
             f'log ends: {(self.log_dir / f"{name}.log").read_text()[-800:]!r}'
-            for name, p in self.processes.items())
+            for name, p in self.nodes.items())
 
 
 @pytest.fixture(scope='module')

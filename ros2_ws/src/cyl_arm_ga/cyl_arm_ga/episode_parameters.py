@@ -3,12 +3,12 @@
 (plant, sampling, length, initial state, disturbance, actuator), each sent in one atomic call
 by the episode runner (cyl_arm_ga.ros_episode)."""
 
-import math
 
 from rcl_interfaces.msg import Parameter
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.msg import ParameterValue
 
+from cyl_arm_sim.scenarios import limits_parameter
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import Sine
 from cyl_arm_smc.reference import sine_parameters
@@ -32,11 +32,6 @@ def parameter(name, value):
     return Parameter(name=name, value=v)
 
 
-def _zero_for_none(limits):
-    """Limits as the nodes' parameters spell them: 0 for none (inf)."""
-    return [v if math.isfinite(v) else 0.0 for v in limits]
-
-
 def smc_values(spec, publish_diagnostics=False, gains=True):
     """The smc parameters of an EpisodeSpec: the controller (without its gains, law and
     scales when `gains` is false: the smc keeps its own), the reference and the nominal
@@ -49,7 +44,7 @@ def smc_values(spec, publish_diagnostics=False, gains=True):
     if gains:
         values.update({'law': config.law, 'boundary_layer': config.boundary_layer,
                        'fuzzy.phi_s': config.phi_s, 'fuzzy.phi_r': config.phi_r})
-    values['torque_limit'] = _zero_for_none(config.torque_limit)
+    values['torque_limit'] = limits_parameter(config.torque_limit)
     values.update(sine_parameters(spec.reference))
     values.update({f'nominal.{name}': getattr(spec.nominal, name) for name in NOMINAL_FIELDS})
     values['nominal.model'] = spec.nominal.model
@@ -78,7 +73,7 @@ def sim_values(spec):
               'substeps': int(scenario.substeps), 'duration': scenario.duration,
               'initial_state': list(scenario.initial_state),
               'actuation_delay': int(scenario.actuation_delay),
-              'actuator_limit': _zero_for_none(scenario.actuator_limit),
+              'actuator_limit': limits_parameter(scenario.actuator_limit),
               'disturbance.shape': disturbance.get('shape', 'none'),
               'disturbance.joint': int(disturbance.get('joint', 3))}
     for name in ('magnitude', 'start', 'duration', 'frequency'):

@@ -39,6 +39,24 @@ def config_path(filename, package='cyl_arm_sim'):
     return source
 
 
+
+def limits_parameter(limits):
+    """Per-joint limits (inf: none) as the nodes' parameters and parameter files spell
+    them: 0 for none."""
+    return [float(v) if math.isfinite(v) else 0.0 for v in limits]
+
+
+def limits_of_parameter(name, values):
+    """Per-joint limits (inf: none) of a parameter `name` spelled as limits_parameter."""
+    problem = f'{name} needs 3 finite values >= 0 (0: none), got'
+    try:
+        limits = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise ValueError(f'{problem} {values!r}') from None
+    if len(limits) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in limits):
+        raise ValueError(f'{problem} {limits}')
+    return tuple(v if v > 0.0 else math.inf for v in limits)
+
 @dataclass(frozen=True)
 class Scenario:
     name: str

@@ -12,6 +12,8 @@ from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.plant_sets import set_plant
 from cyl_arm_sim.scenarios import get_scenario
+from cyl_arm_sim.scenarios import limits_of_parameter
+from cyl_arm_sim.scenarios import limits_parameter
 from cyl_arm_sim.simulator import SimConfig
 
 
@@ -54,8 +56,7 @@ def declare_sim_parameters(node):
         description='lockstep: control periods between a state and the application of '
         'its command (SPEC 4.1; realtime: none added, the loop latency is the delay)',
         integer_range=[IntegerRange(from_value=0, to_value=1, step=1)]))
-    declare('actuator_limit', [v if math.isfinite(v) else 0.0
-                               for v in scenario.actuator_limit], ParameterDescriptor(
+    declare('actuator_limit', limits_parameter(scenario.actuator_limit), ParameterDescriptor(
         description='|applied τ_i| limit per joint [N·m, N, N]; 0 = none'))
     declare('plant_seed', -1, ParameterDescriptor(
         description='Plant set seed S (SPEC 4.1); -1 = the plant of the parameters above. '
@@ -103,9 +104,7 @@ def config_from_values(v):
                         v['model'])
     if v['plant_seed'] >= 0:
         plant = set_plant(v['plant_seed'], v['plant_index'], plant)
-    limit = list(v['actuator_limit'])
-    if len(limit) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in limit):
-        raise ValueError(f'actuator_limit needs 3 finite values >= 0 (0: none), got {limit}')
+    actuator_limit = limits_of_parameter('actuator_limit', v['actuator_limit'])
     for name in ('control_period', 'duration', 'disturbance.magnitude',
                  'disturbance.start', 'disturbance.duration', 'disturbance.frequency'):
         if not math.isfinite(v[name]):
@@ -126,4 +125,4 @@ def config_from_values(v):
     return SimConfig(plant=plant, period_ns=period_ns, substeps=v['substeps'], steps=steps,
                      initial_state=tuple(initial_state), disturbances=disturbances,
                      actuation_delay=delay,
-                     actuator_limit=tuple(x if x > 0.0 else math.inf for x in limit))
+                     actuator_limit=actuator_limit)

@@ -5,6 +5,8 @@ import math
 import yaml
 
 from cyl_arm_sim.scenarios import config_path
+from cyl_arm_sim.scenarios import limits_of_parameter
+from cyl_arm_sim.scenarios import limits_parameter
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import sine_parameters
@@ -41,23 +43,6 @@ def parameters_from_file(path):
 NO_TORQUE_LIMIT = (math.inf, math.inf, math.inf)
 
 
-def torque_limit_from_parameter(values):
-    """The core's torque limits of a `torque_limit` parameter: 3 values, 0 meaning none."""
-    problem = 'torque_limit needs 3 finite values >= 0 (0: none), got'
-    try:
-        limits = [float(v) for v in values]
-    except (TypeError, ValueError):
-        raise ValueError(f'{problem} {values!r}') from None
-    if len(limits) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in limits):
-        raise ValueError(f'{problem} {limits}')
-    return tuple(v if v > 0.0 else math.inf for v in limits)
-
-
-def torque_limit_parameter(limits):
-    """The `torque_limit` parameter of the core's limits (inf: none, written 0)."""
-    return [float(v) if math.isfinite(v) else 0.0 for v in limits]
-
-
 def config_from_parameters(values, source=None):
     """ControllerConfig from flat parameter values (gains, law, boundary layer, fuzzy,
     torque_limit); errors name `source` (a file) when given."""
@@ -73,7 +58,7 @@ def config_from_parameters(values, source=None):
             raise ValueError(f'{where}{name} must be a number, '
                              f'got {values[name]!r}') from None
     try:
-        torque_limit = torque_limit_from_parameter(values.get('torque_limit', (0.0,) * 3))
+        torque_limit = limits_of_parameter('torque_limit', values.get('torque_limit', (0.0,) * 3))
     except ValueError as error:
         raise ValueError(f'{where}{error}') from None
     return ControllerConfig(
@@ -98,7 +83,7 @@ def write_parameter_file(path, config, comment='', reference=None):
     if config.law == 'fuzzy_smc':
         parameters['fuzzy'] = {'phi_s': config.phi_s, 'phi_r': config.phi_r}
     if config.torque_limit != NO_TORQUE_LIMIT:  # what the gains were tuned or chosen under
-        parameters['torque_limit'] = torque_limit_parameter(config.torque_limit)
+        parameters['torque_limit'] = limits_parameter(config.torque_limit)
     if reference is not None:
         parameters['reference'] = {name.removeprefix('reference.'): values
                                    for name, values in sine_parameters(reference).items()}
