@@ -8,6 +8,7 @@ bit for bit (test_optimizer). Each run has a namespace of its own (`-r __ns:=/re
 workers are /rel_.../w1 and /w2) and its processes are found by their command lines in /proc.
 """
 
+import csv
 import json
 import os
 import re
@@ -35,6 +36,12 @@ RESULT_KEYS = ('best_fitness', 'best_genes', 'generations', 'evaluations', 'stop
 RUN_TIMEOUT = 300.0  # s: a small run takes seconds alone, minutes on a loaded machine
 FAILED = re.compile(r'\[WARN\] \[(\d+\.\d+)\] \[[^\]]*\]: worker (\S+) failed \((.*)\); '
                     r'replacing it')
+
+
+def diverged_rows(run_directory):
+    """The rows of a run's diverged.csv (one per diverged episode)."""
+    with open(run_directory / 'diverged.csv', newline='') as stream:
+        return list(csv.DictReader(stream))
 
 
 def optimizer_command(output_dir, *parameters, namespace=None):
@@ -425,7 +432,7 @@ def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_
         assert reason in output[output.index('evaluate: error:'):], output
 
 
-def test_diverging_individuals_cost_the_penalty_and_a_log_line_and_the_ga_goes_on(
+def test_diverging_individuals_cost_the_penalty_and_a_row_of_diverged_csv_and_the_ga_goes_on(
         processes, tmp_path):
     """In 1khz, seed 2's first generation has two individuals that diverge (the twin says)."""
     settings = ('scenario:=1khz', 'population_size:=4', 'max_generations:=1', 'seed:=2',
@@ -439,11 +446,16 @@ def test_diverging_individuals_cost_the_penalty_and_a_log_line_and_the_ga_goes_o
     history = (tmp_path / 'ros' / 'history.csv').read_text().splitlines()
     assert len(history) == 3  # header, generations 0 and 1: the GA went on
     assert float(history[1].split(',')[4]) == 1e6  # worst of generation 0
-    diverged = re.findall(rf'episode diverged on {namespace}/w[12] \((\w+) at t = (\S+) s\): '
-                          r'fitness 1e\+06, c1=', over_ros.stderr)
+    diverged = diverged_rows(tmp_path / 'ros')
     assert len(diverged) >= 2
-    assert len(diverged) == twin.stderr.count('episode diverged on the twin: fitness 1e+06')
-    assert all(reason and 0 < float(t) < 2.0 for reason, t in diverged)
+    assert all(re.fullmatch(rf'{namespace}/w[12]', row['where']) for row in diverged)
+    on_twin = diverged_rows(tmp_path / 'twin')
+    keys = ('generation', 'individual', 'reason', 'diverged_at', 'fitness')
+    assert [[row[k] for k in keys] for row in diverged] == [[row[k] for k in keys]
+                                                            for row in on_twin]
+    assert all(row['reason'] and 0 < float(row['diverged_at']) < 2.0 for row in diverged)
+    # counted in generation 0's row of the table and of history.csv
+    assert int(history[1].split(',')[7]) == sum(row['generation'] == '0' for row in diverged)
 
 
 # -- two runs at once -------------------------------------------------------------------------

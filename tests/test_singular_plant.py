@@ -7,6 +7,7 @@ optimizer over ROS on that plant gives every such episode the divergence fitness
 keeps its workers and goes on to the twin's result.
 """
 
+import csv
 import json
 import re
 import subprocess
@@ -16,6 +17,12 @@ from cyl_arm_ga.workers import executable
 
 RUN_TIMEOUT = 300.0  # s: seconds alone, minutes on a loaded machine
 DIVERGENCE_KEYS = ('diverged', 'reason', 'diverged_at', 'steps')
+
+
+def diverged_rows(run_directory):
+    """The rows of a run's diverged.csv (one per diverged episode)."""
+    with open(run_directory / 'diverged.csv', newline='') as stream:
+        return list(csv.DictReader(stream))
 
 
 def evaluate(*arguments):
@@ -55,7 +62,8 @@ def optimizer(output_dir, namespace, *parameters):
 
 def test_singular_episodes_over_ros_cost_the_penalty_and_the_ga_goes_on(tmp_path):
     """A small GA over ROS on the printed model: every individual's episode meets the singular
-    M, each gets fitness 1e6 and a log line naming singular_inertia and its time, no worker
+    M, each gets fitness 1e6 and a row of diverged.csv naming singular_inertia and its time,
+    no worker
     is replaced, the GA runs all its generations, and the result is the twin run's."""
     settings = ('scenario:=1khz_quick', 'model:=paper', 'population_size:=4',
                 'max_generations:=2', 'seed:=3', 'record:=none')
@@ -73,11 +81,14 @@ def test_singular_episodes_over_ros_cost_the_penalty_and_the_ga_goes_on(tmp_path
     assert result['generations'] == 2 and result['worker_replacements'] == 0
     history = (tmp_path / 'ros' / 'history.csv').read_text().splitlines()
     assert len(history) == 4  # header, generations 0, 1 and 2: the GA went on
-    diverged = re.findall(rf'episode diverged on {namespace}/w[12] \((\w+) at t = (\S+) s\): '
-                          r'fitness 1e\+06, c1=', over_ros.stderr)
+    diverged = diverged_rows(tmp_path / 'ros')
     assert len(diverged) == result['evaluations']  # every episode met the singularity
-    assert len(diverged) == twin.stderr.count('episode diverged on the twin: fitness 1e+06')
-    assert all(reason == 'singular_inertia' and 0.0 <= float(t) < 0.25
-               for reason, t in diverged)
+    assert all(re.fullmatch(rf'{namespace}/w[12]', row['where']) for row in diverged)
+    on_twin = diverged_rows(tmp_path / 'twin')
+    assert [row['where'] for row in on_twin] == ['twin'] * len(diverged)
+    assert all(row['reason'] == 'singular_inertia' and 0.0 <= float(row['diverged_at']) < 0.25
+               and float(row['fitness']) == 1e6 for row in diverged)
+    # the optimizer's table counts them in the generation's row, not one line each
+    assert 'singular M' in over_ros.stdout and 'episode diverged' not in over_ros.stderr
     # the final check re-ran the best over ROS: same reason and time as on the twin
     assert result['verification'][-1]['ros_fitness'] == 1e6

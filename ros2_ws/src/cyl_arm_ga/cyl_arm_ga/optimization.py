@@ -14,8 +14,12 @@ import os
 import sys
 import time
 
+import numpy as np
 from std_msgs.msg import String
 
+from cyl_arm_ga.divergences import diverged_cell
+from cyl_arm_ga.divergences import DivergenceLog
+from cyl_arm_ga.divergences import worst_reason
 from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.ga import GA
 from cyl_arm_ga.metrics import METRICS
@@ -62,6 +66,8 @@ class PrintLogger:
 
     def info(self, text):
         pass
+
+    debug = info
 
     def warning(self, text):
         print(f'[WARN] {text}', file=sys.stderr)
@@ -113,6 +119,10 @@ class OptimizationRun:
         self.recorder = None
         self.episodes_recorded = 0
         self.timing = {}
+        self.divergences = DivergenceLog(
+            self.directory, ('where', 'reason', 'diverged_at', 'fitness', *GENE_NAMES),
+            resume=start.checkpoint is not None)
+        self._diverged = []   # this generation's: (individual, where, episode, genes)
 
     @classmethod
     def on_twin(cls, settings, out=print, logger=None):
@@ -178,13 +188,14 @@ class OptimizationRun:
         search_started = time.monotonic()
         self.out(f'cyl_arm optimizer: scenario {self.scenario.name}, law {s["law"]}, '
                  f'evaluation {s["evaluation"]}, seed {s["seed"]}, run directory '
-                 f'{self.directory.path}')
+                 f'{self.directory.given}')
         while not ga.done:
             best_before = ga.best_f
             population = ga.ask()
-            ga.tell(self.evaluate(population))
+            fitness = self.evaluate(population)
+            ga.tell(fitness)
             elapsed = self.elapsed_before + time.monotonic() - started
-            row = dict(ga.history[-1], elapsed_s=elapsed)
+            row = dict(ga.history[-1], elapsed_s=elapsed, **self._divergence_columns(fitness))
             ga.history[-1] = row
             self.report(row)
             if s['verify'] == 'improvements' and ga.best_f < best_before:
@@ -193,6 +204,7 @@ class OptimizationRun:
                 'settings': {k: s[k] for k in SETTINGS_OF_THE_RUN}, 'ga': ga.state_dict(),
                 'elapsed_s': elapsed, 'verified': self.verified})
             self.directory.write_history(ga.history)
+            self.divergences.write()
         self.out(f'ga stopped because {ga.message}.')
         # Where the seconds of this session went, for the closing lines (summary).
         self.timing = {'workers_ready_s': search_started - started,
@@ -206,21 +218,21 @@ class OptimizationRun:
         return self.write_results(wall, final)
 
     def evaluate(self, population):
-        """The fitness of a generation, from the run's problem; one log line per diverged
-        episode, and over ROS with record 'all' each episode marked in the bag."""
+        """The fitness of a generation, from the run's problem; each diverged episode is
+        kept for the generation's row and diverged.csv (and logged at debug level), and over
+        ROS with record 'all' each episode is marked in the bag."""
+        self._diverged = []
         if not isinstance(self.problem, RosProblem):
             evaluation = self.problem(population)
-            for genes, episode in zip(population, evaluation.episodes):
+            for index, (genes, episode) in enumerate(zip(population, evaluation.episodes)):
                 if episode.diverged:
-                    self._log_divergence('on the twin', genes, episode.fitness)
+                    self._note_divergence(index, 'twin', genes, episode)
             return evaluation.fitness
         record = self.bag is not None and self.settings['record'] == 'all'
 
         def finished(index, spec, episode, namespace):
             if episode.diverged:
-                self._log_divergence(
-                    f'on {namespace} ({episode.reason} at t = {episode.diverged_at:g} s)',
-                    spec.controller.genes, episode.fitness)
+                self._note_divergence(index, namespace, spec.controller.genes, episode)
             if record:
                 self._mark_episode(index, spec, episode, namespace)
 
@@ -230,10 +242,27 @@ class OptimizationRun:
             self.recorder.drain_until_quiet()
         return list(evaluation.fitness)
 
-    def _log_divergence(self, where, genes, fitness):
-        """One line per diverged episode: it costs the penalty fitness, the GA goes on."""
+    def _note_divergence(self, index, where, genes, episode):
+        """A diverged episode costs the penalty fitness and the GA goes on: a count in the
+        generation's row, a row of diverged.csv, a debug line."""
+        self._diverged.append((index, where, episode, [float(v) for v in genes]))
         gains = ', '.join(f'{name}={value:.4g}' for name, value in zip(GENE_NAMES, genes))
-        self.logger.info(f'episode diverged {where}: fitness {fitness:g}, {gains}')
+        self.logger.debug(f'episode diverged on {where} ({episode.reason} at t = '
+                          f'{episode.diverged_at:g} s): fitness {episode.fitness:g}, {gains}')
+
+    def _divergence_columns(self, fitness):
+        """The generation's median fitness over the episodes that stayed bounded, how many
+        diverged and the worst reason; the diverged ones go to diverged.csv."""
+        generation = self.ga.history[-1]['generation']
+        for index, where, episode, genes in sorted(self._diverged, key=lambda d: d[0]):
+            self.divergences.add(generation, index, (where, episode.reason,
+                                                     episode.diverged_at, episode.fitness,
+                                                     *genes))
+        diverged = {index for index, *_ in self._diverged}
+        bounded = [float(f) for i, f in enumerate(fitness) if i not in diverged]
+        return {'median': float(np.median(bounded)) if bounded else None,
+                'diverged': len(diverged),
+                'diverged_reason': worst_reason(e.reason for _, _, e, _ in self._diverged)}
 
     def _mark_episode(self, index, spec, episode, namespace):
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
@@ -284,10 +313,12 @@ class OptimizationRun:
         g = row['generation']
         if g % HEADER_EVERY == 0:
             self.out('\n                                  Best           Mean      Stall\n'
-                     'Generation         Func-count        f(x)           f(x)    Generations')
+                     'Generation         Func-count        f(x)           f(x)    Generations'
+                     '    Diverged')
         mean = row['mean'] if row['mean'] is not None else math.inf
+        cell = diverged_cell(row.get('diverged', 0), row.get('diverged_reason', ''), 14)
         self.out(f'{g:5d}         {row["evaluations"]:10d}    {row["best"]:11.5g}    '
-                 f'{mean:11.5g}    {row["stall"]:5d}')
+                 f'{mean:11.5g}    {row["stall"]:5d}{cell}')
         self.sink.progress(row)
         if self.bag is not None:
             from std_msgs.msg import Float64
@@ -326,6 +357,7 @@ class OptimizationRun:
             'verification': self.verified,
             'worker_replacements': self.pool.replacements if self.pool else 0,
             'timing': self.timing,
+            'command': s.get('command'),
         }
         self.directory.write_json('result.json', result)
         # The gains hold for the reference they were tuned on: one other than SPEC 2's goes

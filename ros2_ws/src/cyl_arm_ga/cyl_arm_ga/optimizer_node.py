@@ -11,6 +11,7 @@ against the twin's to 1e-9 relative; a mismatch fails the run loudly.
 from datetime import datetime
 import math
 import os
+import shlex
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -334,8 +335,13 @@ def make_run(node, executor, settings, out):
         raise
 
 
+def command_line(argv):
+    """The command that started the optimizer, as a user types it (result.json keeps it)."""
+    return ' '.join(['ros2 run cyl_arm_ga optimizer', *(shlex.quote(a) for a in argv[1:])])
+
+
 def _stopped(stop, run):
-    where = run.directory.path if run else '(none yet)'
+    where = run.directory.given if run else '(none yet)'
     print(f'optimizer: stopped by {stop}; checkpoint kept in {where} '
           f'(continue with -p resume:=true -p output_dir:={where})', file=sys.stderr)
     return 130
@@ -352,13 +358,14 @@ def main(args=None):
     try:
         node = OptimizerNode()
         settings = node.settings()
+        settings['command'] = command_line(sys.argv if args is None else args)
         executor = signals.guarded(make_executor(node.context))
         executor.add_node(node)
         run = make_run(node, executor, settings, out=lambda text: print(text, flush=True))
         run.open()
         result = run.run()
         closing = pareto_summary if run.objective == 'pareto' else summary
-        print(closing(result, run.directory.path), flush=True)
+        print(closing(result, run.directory.given), flush=True)
     except (SettingsError, RunDirectoryError) as error:
         print(f'optimizer: {error}', file=sys.stderr)
         code = 2
@@ -368,7 +375,7 @@ def main(args=None):
         print(f'optimizer: {type(error).__name__}: {error}', file=sys.stderr)
         code = 1
     except OSError as error:
-        where = run.directory.path if run else ''
+        where = run.directory.given if run else ''
         print(f'optimizer: stopped, cannot write the run ({error}); the last checkpoint in '
               f'{where} is intact', file=sys.stderr)
         code = 1

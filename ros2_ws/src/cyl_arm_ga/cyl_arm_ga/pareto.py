@@ -39,7 +39,7 @@ BOUNDARY_LAYER_BOUNDS = (1e-4, 10.0)  # SPEC 5.1
 DEFAULT_SCENARIO = '1khz_deploy'
 DEFAULT_POPULATION = 40
 DEFAULT_GENERATIONS = 100
-COMPARED_PRESETS = ('conventional_smc', 'fuzzy_smc')
+COMPARED_PRESETS = ('conventional_smc', 'fuzzy_smc', 'table2')  # on the tuning plants
 
 
 def _is_int(v, low):
@@ -93,13 +93,15 @@ def config_of(genes, scenario):
 
 @dataclass
 class Evaluation:
-    """Objectives (n, 2), violation (n,) (plants diverged on) and the per-plant arrays."""
+    """Objectives (n, 2), violation (n,) (plants diverged on) and the per-plant arrays
+    (n, P); `status` holds the integrator's status codes (cyl_arm_sim.integrator)."""
 
     objectives: np.ndarray
     violation: np.ndarray
     ise: np.ndarray
     chattering: np.ndarray
     diverged: np.ndarray
+    status: np.ndarray
 
 
 class PlantSetProblem:
@@ -121,7 +123,7 @@ class PlantSetProblem:
         return Evaluation(objectives=objectives,
                           violation=result.diverged.sum(axis=1).astype(float),
                           ise=result.ise, chattering=result.chattering,
-                          diverged=result.diverged)
+                          diverged=result.diverged, status=result.status)
 
     def preset(self, name):
         """A preset's mean ISE, mean chattering and plants diverged on, on this set."""
@@ -179,6 +181,7 @@ class ParetoTuning:
                                  if settings.chattering_limit is None
                                  else float(settings.chattering_limit))
         self.moga = NSGA2(settings.options()) if state is None else NSGA2.from_state_dict(state)
+        self.last = None   # (X, Evaluation) of the last generation evaluated
 
     @property
     def done(self):
@@ -186,8 +189,10 @@ class ParetoTuning:
 
     def step(self):
         """Evaluate one generation and tell it; returns its history row."""
-        evaluation = self.problem(self.moga.ask())
+        X = self.moga.ask()
+        evaluation = self.problem(X)
         self.moga.tell(evaluation.objectives, evaluation.violation)
+        self.last = (X, evaluation)
         return self.moga.history[-1]
 
     def chosen(self):

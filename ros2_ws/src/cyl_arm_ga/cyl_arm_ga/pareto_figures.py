@@ -2,9 +2,12 @@
 
 import numpy as np
 
+from cyl_arm_ga.colours import colour
+from cyl_arm_ga.colours import FRONT_COLOUR
+from cyl_arm_ga.colours import PRESET_NAMES
 
-PRESET_STYLE = {'conventional_smc': ('Conventional SMC', 'C2', 's'),
-                'fuzzy_smc': ('Fuzzy-SMC', 'C3', 'D')}
+
+PRESET_MARKERS = {'conventional_smc': 's', 'fuzzy_smc': 'D', 'table2': '^'}
 
 
 def front_figure(front_f, chosen, presets, chattering_limit, title, path):
@@ -17,16 +20,20 @@ def front_figure(front_f, chosen, presets, chattering_limit, title, path):
     ax = figure.add_subplot()
     f = np.asarray(front_f, dtype=float)
     order = np.argsort(f[:, 1])
-    ax.plot(f[order, 1], f[order, 0], 'o-', color='C0', markersize=4, linewidth=0.8,
+    ax.plot(f[order, 1], f[order, 0], 'o-', color=FRONT_COLOUR, markersize=4, linewidth=0.8,
             label=f'front ({f.shape[0]} points)')
     if chosen is not None:
-        ax.plot(f[chosen, 1], f[chosen, 0], '*', color='C1', markersize=16,
-                label=f'chosen: ISE {f[chosen, 0]:.4g}, chattering {f[chosen, 1]:.3g}')
+        ax.plot(f[chosen, 1], f[chosen, 0], '*', color=colour('GA-SMC'), markersize=16,
+                markeredgecolor='black', markeredgewidth=0.6,
+                label=f'GA-SMC, chosen: ISE {f[chosen, 0]:.4g}, chattering {f[chosen, 1]:.3g}')
     for name, values in presets.items():
-        text, colour, marker = PRESET_STYLE.get(name, (name, 'C4', 'o'))
-        ax.plot(values['mean_chattering'], values['mean_ise'], marker, color=colour,
-                markersize=9, label=f'{text}: ISE {values["mean_ise"]:.4g}, '
-                                    f'chattering {values["mean_chattering"]:.3g}')
+        diverged = values.get('diverged_plants', 0)
+        ax.plot(values['mean_chattering'], values['mean_ise'], PRESET_MARKERS.get(name, 'o'),
+                color=colour(name), markersize=9, markeredgecolor='black',
+                markeredgewidth=0.6,
+                label=f'{PRESET_NAMES.get(name, name)}: ISE {values["mean_ise"]:.4g}, '
+                      f'chattering {values["mean_chattering"]:.3g}'
+                      + (f' ({diverged} plants diverged)' if diverged else ''))
     ax.axvline(chattering_limit, color='0.5', linestyle='--', linewidth=0.8,
                label=f'chattering_limit {chattering_limit:.3g}')
     ax.set_xscale('log')

@@ -15,6 +15,9 @@ import time
 
 import numpy as np
 
+from cyl_arm_ga.divergences import diverged_cell
+from cyl_arm_ga.divergences import DivergenceLog
+from cyl_arm_ga.divergences import worst_reason
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga.ranking import hypervolume_2d
 from cyl_arm_ga.optimization import check_metrics
@@ -27,11 +30,16 @@ from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.twin import twin_episode
+from cyl_arm_sim.integrator import STATUS_REASONS
 
 
 HEADER_EVERY = 30
+# diverged: gain sets of the generation that diverged on at least one plant (each one a row
+# of diverged.csv), and the worst reason among them
 HISTORY_FIELDS = ('generation', 'evaluations', 'feasible', 'front_size', 'chosen_mean_ise',
-                  'chosen_mean_chattering', 'hypervolume', 'elapsed_s', *PARETO_GENE_NAMES)
+                  'chosen_mean_chattering', 'hypervolume', 'diverged', 'diverged_reason',
+                  'elapsed_s', *PARETO_GENE_NAMES)
+DIVERGED_FIELDS = ('plants', 'reason', *PARETO_GENE_NAMES)
 RUN_SETTINGS = ('scenario', 'plants', 'plant_seed', 'chattering_limit', 'population_size',
                 'max_generations', 'max_evaluations', 'seed')
 
@@ -71,6 +79,8 @@ class ParetoRun:
         conventional = self.tuning.presets['conventional_smc']
         self.reference = (conventional['mean_ise'], conventional['mean_chattering'])
         self.history = [] if state is None else checkpoint['history']
+        self.divergences = DivergenceLog(self.directory, DIVERGED_FIELDS,
+                                         resume=state is not None)
 
     def open(self):
         """Start the verification worker (the plant set itself is evaluated on the twin)."""
@@ -109,7 +119,7 @@ class ParetoRun:
         self.out(f'cyl_arm optimizer: objective pareto, scenario {p.scenario}, {p.plants} '
                  f'tuning plants (seed {p.plant_seed}), chattering_limit {limit:.4g}, '
                  f'population {p.population_size}, seed {p.seed}, run directory '
-                 f'{self.directory.path}')
+                 f'{self.directory.given}')
         while not self.tuning.done:
             generation = self.tuning.step()
             elapsed = self.elapsed_before + time.monotonic() - started
@@ -123,8 +133,25 @@ class ParetoRun:
                 'history': self.history})
             self.directory.write_rows('history.csv', HISTORY_FIELDS,
                                       [history_line(r) for r in self.history])
+            self.divergences.write()
         self.out(f'nsga-ii stopped because {self.tuning.moga.message}.')
         return self.write_results(self.elapsed_before + time.monotonic() - started)
+
+    def _divergence_columns(self, generation):
+        """How many gain sets of the generation diverged on some plant and the worst reason;
+        each one a row of diverged.csv (the plants and reasons) and a debug line."""
+        X, evaluation = self.tuning.last
+        reasons = []
+        for index in np.flatnonzero(evaluation.diverged.any(axis=1)):
+            plants = np.flatnonzero(evaluation.diverged[index])
+            reason = worst_reason(STATUS_REASONS[int(c)] for c in evaluation.status[index])
+            reasons.append(reason)
+            self.divergences.add(generation, int(index), (
+                ' '.join(str(j) for j in plants), reason, *(float(v) for v in X[index])))
+            gains = ', '.join(f'{n}={v:.4g}' for n, v in zip(PARETO_GENE_NAMES, X[index]))
+            self.logger.debug(f'gain set diverged on plants {plants.tolist()} ({reason}): '
+                              f'{gains}')
+        return {'diverged': len(reasons), 'diverged_reason': worst_reason(reasons)}
 
     def _row(self, generation, elapsed):
         genes, objectives, _ = self.tuning.chosen()
@@ -137,6 +164,7 @@ class ParetoRun:
             'chosen_mean_chattering': None if genes is None else float(objectives[1]),
             'hypervolume': hypervolume_2d(feasible_front, self.reference)
             if feasible_front.size else 0.0,
+            **self._divergence_columns(generation['generation']),
             'elapsed_s': elapsed,
             'genes': None if genes is None else [float(v) for v in genes]}
 
@@ -146,13 +174,14 @@ class ParetoRun:
             self.out('\n                                Front      Chosen      Chosen mean'
                      '    Hyper-\n'
                      'Generation   Func-count  Feasible  size    mean ISE    chattering   '
-                     '   volume')
+                     '   volume    Diverged')
         ise = row['chosen_mean_ise'] if row['chosen_mean_ise'] is not None else math.inf
         chattering = (row['chosen_mean_chattering'] if row['chosen_mean_chattering']
                       is not None else math.inf)
         self.out(f'{row["generation"]:5d}       {row["evaluations"]:8d}   {row["feasible"]:5d}'
                  f'   {row["front_size"]:4d}   {ise:10.5g}   {chattering:11.5g}'
-                 f'   {row["hypervolume"]:10.5g}')
+                 f'   {row["hypervolume"]:10.5g}'
+                 f'{diverged_cell(row.get("diverged", 0), row.get("diverged_reason", ""), 8)}')
         _, front_f, front_cv = self.tuning.moga.front()
         front_ise = front_f[front_cv <= 0.0, 0]
         self.sink.progress({
@@ -180,6 +209,7 @@ class ParetoRun:
             self.verification = self.verify(result.chosen_config)
             timing['verification_s'] = time.monotonic() - verify_started
         summary = result_summary(result, p, wall)
+        summary['command'] = self.settings.get('command')
         summary['timing'] = timing
         summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)
@@ -190,7 +220,8 @@ class ParetoRun:
 
 def history_line(row):
     genes = row['genes'] or [None] * len(PARETO_GENE_NAMES)
-    return [row[k] for k in HISTORY_FIELDS[:7]] + [f"{row['elapsed_s']:.3f}", *genes]
+    return ([row.get(k, '') for k in HISTORY_FIELDS[:9]]
+            + [f"{row['elapsed_s']:.3f}", *genes])
 
 
 def front_fields(result):

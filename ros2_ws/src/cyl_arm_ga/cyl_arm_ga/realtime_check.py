@@ -174,7 +174,7 @@ def main(argv=None):
         config_from_parameters(parameters_from_file(path), source=path)
     except (ValueError, OSError) as error:
         parser.error(str(error))
-    output_dir = os.path.abspath(args.output_dir or os.path.join(
+    output_dir = os.path.normpath(args.output_dir or os.path.join(
         'reports', time.strftime('realtime_check_%Y-%m-%d_%H-%M-%S')))
     if os.path.exists(os.path.join(output_dir, 'bag')):
         parser.error(f'{output_dir} already holds a bag; choose another --output-dir')

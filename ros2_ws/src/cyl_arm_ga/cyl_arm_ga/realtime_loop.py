@@ -2,7 +2,6 @@
 worker, reset once connected, its topics recorded into a bag; the states are read back from
 the bag, so the check reports what the bag holds."""
 
-import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -145,7 +144,7 @@ def run_loop(params_file, scenario, duration, bag_path, namespace):
     rclpy.init(context=context)
     loop, tap = None, None
     bag = BagWriter(bag_path, flush_interval=1.0,
-                    custom_data={'cyl_arm.realtime_check': os.path.abspath(params_file)})
+                    custom_data={'cyl_arm.realtime_check': params_file})
     try:
         loop = _Loop(namespace, scenario, params_file, context)
         if not loop.spin_until(loop.connected, START_TIMEOUT):

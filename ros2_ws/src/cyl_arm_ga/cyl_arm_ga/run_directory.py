@@ -18,8 +18,10 @@ from cyl_arm_smc.presets import write_parameter_file
 CHECKPOINT = 'checkpoint.json'
 CHECKPOINT_KEYS = ('settings', 'elapsed_s')  # what a resume reads, besides the search state
 SEARCH_STATE_KEYS = {'ise': 'ga', 'pareto': 'nsga2'}  # by the checkpoint's objective
-HISTORY_FIELDS = ('generation', 'evaluations', 'best', 'mean', 'worst', 'stall',
-                  'elapsed_s', *GENE_NAMES)
+# median: of the generation's episodes that stayed bounded; diverged: how many did not, and
+# the worst reason among them (each one is a row of diverged.csv)
+HISTORY_FIELDS = ('generation', 'evaluations', 'best', 'mean', 'worst', 'stall', 'median',
+                  'diverged', 'diverged_reason', 'elapsed_s', *GENE_NAMES)
 
 
 def _file_mode():
@@ -39,6 +41,9 @@ class RunDirectoryError(Exception):
 class RunDirectory:
     def __init__(self, path):
         self.path = os.path.abspath(path)
+        # as the user gave it: what messages and the run's files name (no absolute path of
+        # the machine unless the user gave one)
+        self.given = os.path.normpath(path)
 
     def file(self, name):
         return os.path.join(self.path, name)
@@ -128,8 +133,9 @@ class RunDirectory:
         writer.writerow(HISTORY_FIELDS)
         for row in history:
             writer.writerow([row['generation'], row['evaluations'], row['best'], row['mean'],
-                             row['worst'], row['stall'], f"{row.get('elapsed_s', 0.0):.3f}",
-                             *row['best_x']])
+                             row['worst'], row['stall'], row.get('median'),
+                             row.get('diverged', ''), row.get('diverged_reason', ''),
+                             f"{row.get('elapsed_s', 0.0):.3f}", *row['best_x']])
         self.write_text('history.csv', stream.getvalue())
 
     def write_rows(self, name, fields, rows):

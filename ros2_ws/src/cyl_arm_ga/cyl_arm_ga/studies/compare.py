@@ -109,7 +109,7 @@ def _gains_controller(path, parser):
         parser.error(f'--gains-file {path}: {error.strerror}')
     except ValueError as error:
         parser.error(f'--gains-file: {error}')
-    return ga_controller(config, f'gains file {os.path.abspath(path)}')
+    return ga_controller(config, f'gains file {path}')
 
 
 def _command(argv):
@@ -117,8 +117,8 @@ def _command(argv):
 
 
 def machine():
-    return (f'{platform.node()}: {platform.system()} {platform.release()} '
-            f'{platform.machine()}, {os.cpu_count()} CPUs, Python '
+    """What the report says of the machine: system, CPUs, Python (no host name)."""
+    return (f'{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, Python '
             f'{platform.python_version()}')
 
 
@@ -245,7 +245,7 @@ def _deployment(args, output_dir):
     from cyl_arm_smc.presets import parameters_from_file
     from cyl_arm_smc.presets import write_parameter_file
     if args.deployment:
-        path = os.path.abspath(os.path.join(args.deployment, 'best_gains.yaml'))
+        path = os.path.join(args.deployment, 'best_gains.yaml')
         chosen = config_from_parameters(parameters_from_file(path), source=path)
         front, source = front_from_run(args.deployment), f'`{path}`'
     else:
@@ -283,7 +283,8 @@ def main(argv=None):
         parser.error(f'--robustness must be >= 0, got {args.robustness}')
     _check_deployment(args, parser)
     command = _command(argv)
-    output_dir = os.path.abspath(args.output_dir or os.path.join(
+    # as given: the report and its files name paths relative to where compare ran
+    output_dir = os.path.normpath(args.output_dir or os.path.join(
         'reports', datetime.now().strftime('%Y-%m-%d_%H-%M-%S')))
     if not args.from_bags and os.path.exists(os.path.join(output_dir, 'bag')):
         parser.error(f'{output_dir} already holds a compare bag; choose another --output-dir')

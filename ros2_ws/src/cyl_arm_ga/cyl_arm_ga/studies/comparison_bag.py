@@ -211,7 +211,7 @@ def read_comparison(paths):
     runs, episodes, histories, studies, bags = [], [], [], {}, []
     for path in paths:
         path = bag_path(path)
-        bags.append(os.path.abspath(path))
+        bags.append(os.path.normpath(path))
         streams = {}
         for message in BagReader(path).messages():
             streams.setdefault(message.topic, []).append((message.publish_time, message.data))

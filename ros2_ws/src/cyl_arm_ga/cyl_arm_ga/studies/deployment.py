@@ -102,7 +102,7 @@ def front_from_run(directory):
             'chosen': chosen, 'presets': result.get('presets', {}),
             'chattering_limit': result.get('chattering_limit'),
             'plants': result.get('plants'), 'plant_seed': result.get('plant_seed'),
-            'directory': os.path.abspath(directory)}
+            'directory': os.path.normpath(directory), 'command': result.get('command')}
 
 
 def front_from_result(result, settings):

@@ -5,7 +5,11 @@ disturbance), tracking errors (Figs. 5, 7), the applied torques and the sliding 
 then the GA convergence, the robustness box plots and the chattering trade-off. Every figure
 is a function of data (comparison_bag.RecordedEpisode, dicts) returning the file it wrote.
 Figures are matplotlib `Figure` objects saved through the Agg canvas, never pyplot: no
-display, no global figure state.
+display, no global figure state. A controller has one colour in every figure
+(cyl_arm_ga.colours). Signals that chatter (a sign law switches every period) would paint a
+solid band over the other lines: the torque and sliding figures draw each controller as its
+range and mean per short bin over the whole episode, and beside it a short window sample by
+sample.
 """
 
 import os
@@ -13,18 +17,18 @@ import os
 from matplotlib.figure import Figure
 import numpy as np
 
+from cyl_arm_ga.colours import colour as color
+from cyl_arm_ga.colours import FRONT_COLOUR
+from cyl_arm_ga.colours import OTHER_COLOUR
+
 
 JOINTS = ('θ1', 'q2', 'q3')
 POSITION_UNITS = ('rad', 'm', 'm')
 TORQUE_UNITS = ('N·m', 'N', 'N')
 VELOCITY_UNITS = ('rad/s', 'm/s', 'm/s')
-COLORS = {'GA-SMC': 'C0', 'Table 2': 'C1', 'Conventional SMC': 'C2', 'Fuzzy-SMC': 'C3',
-          'GA-SMC (deployment)': 'C9'}
 DPI = 100
-
-
-def color(name):
-    return COLORS.get(name, 'C4')
+BINS = 400           # bins of a banded signal over an episode (range and mean per bin)
+ZOOM_PERIODS = 40    # control periods in the sample-by-sample window
 
 
 def label(episode):
@@ -51,10 +55,18 @@ def _scenario_title(scenario):
 
 
 def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear',
-                  reference=None, window=None):
-    fig = Figure(figsize=(10, 8.5))
-    axes = fig.subplots(3, 1, sharex=True)
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.07, top=0.88, hspace=0.12)
+                  reference=None, window=None, zoom=None):
+    """One row per joint. `zoom` (t0, t1): the signals are drawn banded (range and mean per
+    bin_periods) over the episode, and sample by sample over [t0, t1] in a second column."""
+    per_bin = bin_periods(scenario)
+    fig = Figure(figsize=(13, 8.5) if zoom else (10, 8.5))
+    if zoom:
+        grid = fig.subplots(3, 2, sharex='col', gridspec_kw={'width_ratios': (3, 1)})
+        axes, zoomed = grid[:, 0], grid[:, 1]
+    else:
+        axes, zoomed = fig.subplots(3, 1, sharex=True), [None] * 3
+    fig.subplots_adjust(left=0.08 if zoom else 0.1, right=0.98, bottom=0.07, top=0.86,
+                        hspace=0.12, wspace=0.16)
     for i, ax in enumerate(axes):
         if reference is not None:
             t_ref, values = reference
@@ -64,17 +76,34 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
             if drawn is None:
                 continue
             t, y = drawn
-            ax.plot(t, y, color=color(episode.controller), lw=0.9,
-                    label=label(episode) if i == 0 or reference is None else None)
+            text = label(episode) if i == 0 or reference is None else None
+            if zoom:
+                _banded(ax, t, y, per_bin, color(episode.controller), text)
+                _samples(zoomed[i], t, y, color(episode.controller), zoom)
+            else:
+                ax.plot(t, y, color=color(episode.controller), lw=0.9, label=text)
         ax.set_xlim(0.0, scenario.duration)
         shade_disturbances(ax, scenario, with_label=i == 0)
         if window is not None:
             _zoom(ax, episodes, draw, i, window)
         ax.set_ylabel(ylabels[i])
         if yscale == 'symlog':
-            ax.set_yscale('symlog', linthresh=yscale_threshold(episodes, draw, i))
+            threshold = yscale_threshold(episodes, draw, i)
+            for target in (ax, zoomed[i]):
+                if target is not None:
+                    target.set_yscale('symlog', linthresh=threshold)
         ax.grid(alpha=0.3)
+        if zoom:
+            shade_disturbances(zoomed[i], scenario, with_label=False)
+            _zoom(zoomed[i], episodes, draw, i, zoom)
+            zoomed[i].grid(alpha=0.3)
     axes[-1].set_xlabel('t [s]')
+    if zoom:
+        zoomed[-1].set_xlabel('t [s]')
+        zoomed[0].set_title(f'{zoom[0]:g}–{zoom[1]:g} s, sample by sample', fontsize=9)
+        axes[0].set_title(f'whole episode: band = range, line = mean over each '
+                          f'{per_bin * scenario.dt * 1e3:g} ms ({per_bin} periods)',
+                          fontsize=9)
     handles, labels = [], []
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
@@ -86,6 +115,41 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
                  + ', '.join(e.controller for e in episodes), fontsize=11)
     fig.savefig(path, dpi=DPI)
     return path
+
+
+def bin_periods(scenario):
+    """Control periods per bin of a banded signal: about BINS bins per episode, an even
+    number, so that a command switching every period averages to its equivalent control."""
+    return max(2, 2 * round(scenario.steps / (2 * BINS)))
+
+
+def _banded(ax, t, y, per_bin, colour, text):
+    """y(t) as its range (a band) and its mean (a line) over bins of `per_bin` samples: a
+    signal that switches every period stays a readable band, a smooth one stays a line."""
+    n = len(t) // per_bin * per_bin
+    if n == 0:
+        ax.plot(t, y, color=colour, lw=0.9, label=text)
+        return
+    bins = np.asarray(y[:n], dtype=float).reshape(-1, per_bin)
+    centres = np.asarray(t[:n], dtype=float).reshape(-1, per_bin).mean(axis=1)
+    ax.fill_between(centres, bins.min(axis=1), bins.max(axis=1), color=colour, alpha=0.2,
+                    lw=0, step='mid')
+    ax.plot(centres, bins.mean(axis=1), color=colour, lw=1.0, label=text)
+
+
+def _samples(ax, t, y, colour, zoom):
+    """y(t) over [t0, t1] as held values (each τ is held over its period)."""
+    inside = (t >= zoom[0]) & (t <= zoom[1])
+    ax.plot(t[inside], y[inside], color=colour, lw=0.9, drawstyle='steps-post', marker='.',
+            markersize=2.5)
+
+
+def zoom_window(scenario):
+    """ZOOM_PERIODS periods from the start of the e_max window (after the transient, or the
+    disturbance's onset); the last ZOOM_PERIODS of an episode that ends before that."""
+    length = ZOOM_PERIODS * scenario.dt
+    start = min(scenario.error_window_start, max(0.0, scenario.duration - length))
+    return start, min(scenario.duration, start + length)
 
 
 def _zoom(ax, episodes, draw, i, window):
@@ -162,7 +226,8 @@ def torques(episodes, scenario, path):
     return _joint_figure(
         [e for e in episodes if _ok(e)], scenario, 'Applied torques/forces τ (symlog scale)',
         [f'τ({j}) [{u}]' for j, u in zip(JOINTS, TORQUE_UNITS)],
-        lambda e, i: (e.t[:-1], e.tau[:, i]), path, yscale='symlog')
+        lambda e, i: (e.t[:-1], e.tau[:, i]), path, yscale='symlog',
+        zoom=zoom_window(scenario))
 
 
 def sliding(episodes, scenario, path):
@@ -177,29 +242,42 @@ def sliding(episodes, scenario, path):
         [e for e in episodes if _ok(e)], scenario,
         'Sliding variables σ = s/b = ė + (a/b)·e (symlog scale)',
         [f'σ({j}) [{u}]' for j, u in zip(JOINTS, VELOCITY_UNITS)], draw, path,
-        yscale='symlog')
+        yscale='symlog', zoom=zoom_window(scenario))
 
 
 def convergence(histories, path):
-    """GA convergence: best and mean fitness (ISE) per generation of each GA run."""
-    fig = Figure(figsize=(8, 4.5))
-    ax = fig.subplots()
-    for n, history in enumerate(histories):
+    """GA convergence, one panel per GA run: the best fitness (ISE) so far and the median of
+    each generation's episodes that stayed bounded; the diverged individuals (fitness 1e6,
+    not plotted) counted per generation on the right axis."""
+    fig = Figure(figsize=(6.0 * max(1, len(histories)), 4.5))
+    axes = fig.subplots(1, max(1, len(histories)), squeeze=False)[0]
+    for ax, history in zip(axes, histories):
         rows = history['rows']
-        generation = [r['generation'] for r in rows]
-        best = [r['best'] for r in rows]
-        mean = [r['mean'] if r['mean'] is not None else np.nan for r in rows]
-        c = f'C{n}'
-        ax.plot(generation, best, color=c, lw=1.8, label=f'best — GA on {history["scenario"]}')
-        ax.plot(generation, mean, color=c, lw=1.0, ls='--',
-                label=f'mean of the population — {history["scenario"]}')
-    ax.set_yscale('log')
-    ax.set_xlabel('generation')
-    ax.set_ylabel('fitness = ISE [rad²·s, m²·s summed]')
-    ax.set_title('GA convergence on the twin (a diverged individual counts 1e6 in the mean, '
-                 'hence its spikes)', fontsize=10)
-    ax.grid(alpha=0.3, which='both')
-    ax.legend(fontsize=8)
+        generation = np.array([r['generation'] for r in rows])
+        best = np.array([r['best'] for r in rows], dtype=float)
+        median = np.array([np.nan if r.get('median') is None else r['median'] for r in rows],
+                          dtype=float)
+        diverged = np.array([r.get('diverged') or 0 for r in rows])
+        counts = ax.twinx()
+        counts.bar(generation, diverged, width=1.0, color=OTHER_COLOUR, alpha=0.25, lw=0,
+                   label='diverged individuals (right axis)')
+        counts.set_ylim(0, max(1, 3 * diverged.max()))   # the bars keep to the lower third
+        counts.set_ylabel('diverged individuals per generation', color=OTHER_COLOUR)
+        ax.set_zorder(counts.get_zorder() + 1)
+        ax.patch.set_visible(False)
+        ga = color('GA-SMC')
+        ax.plot(generation, median, color=FRONT_COLOUR, lw=0.9,
+                label='median of the generation (bounded episodes)')
+        ax.plot(generation, best, color=ga, lw=2.0, label='best so far')
+        ax.set_yscale('log')
+        ax.set_xlabel('generation')
+        ax.set_ylabel('fitness = ISE [rad²·s, m²·s summed]')
+        ax.set_title(f'GA on {history["scenario"]} (twin): best {best[-1]:.4g} after '
+                     f'{generation[-1]} generations', fontsize=10)
+        ax.grid(alpha=0.3, which='both')
+        handles, labels = ax.get_legend_handles_labels()
+        more_handles, more_labels = counts.get_legend_handles_labels()
+        ax.legend(handles + more_handles, labels + more_labels, fontsize=8, loc='upper right')
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     return path
@@ -213,10 +291,18 @@ def _boxes(ax, controllers, metric, scenario):
     """One box per controller of `metric` over the plants (log scale), divergences noted."""
     names = list(controllers)
     data = [[v for v in controllers[n][metric] if v is not None] or [np.nan] for n in names]
-    boxes = ax.boxplot(data, patch_artist=True, widths=0.6)
+    boxes = ax.boxplot(data, patch_artist=True, widths=0.6, showfliers=False,
+                       medianprops={'color': 'black', 'lw': 1.2})
     for patch, name in zip(boxes['boxes'], names):
         patch.set_facecolor(color(name))
-        patch.set_alpha(0.5)
+        patch.set_edgecolor(color(name))
+        patch.set_alpha(0.45)
+    # every plant as a point in the controller's colour: a box too thin to see keeps its
+    # colour, and the outliers are the points beyond the whiskers
+    jitter = np.random.default_rng(0)
+    for k, (values, name) in enumerate(zip(data, names), start=1):
+        ax.scatter(k + jitter.uniform(-0.18, 0.18, len(values)), values, s=7,
+                   color=color(name), edgecolors='none', zorder=3)
     ax.set_xticks(range(1, len(names) + 1))
     ax.set_xticklabels([f'{n}\n({sum(controllers[n]["diverged"])} div.)'
                         if any(controllers[n]['diverged']) else n for n in names],
@@ -273,8 +359,8 @@ def tradeoff(study, path):
     if len(cloud):
         ax.scatter(cloud[:, 1], cloud[:, 0], s=4, color='0.75', label='individuals evaluated')
     front = [r for r in study['runs'] if not r['diverged']]
-    ax.plot([r['chattering'] for r in front], [r['ise'] for r in front], 'o-', color='C0',
-            label='GA best for ISE + w·chattering')
+    ax.plot([r['chattering'] for r in front], [r['ise'] for r in front], 'o-',
+            color=color('GA-SMC'), label='GA-SMC: GA best for ISE + w·chattering')
     for r in front:
         ax.annotate(f'w = {r["chattering_weight"]:g}', (r['chattering'], r['ise']),
                     textcoords='offset points', xytext=(5, 5), fontsize=8)

@@ -5,7 +5,6 @@ Everything is drawn from a comparison_bag.Comparison, i.e. from the bag, so that
 """
 
 import csv
-from datetime import datetime
 import json
 import os
 
@@ -22,6 +21,12 @@ METRIC_TITLES = {'ise': 'ISE', 'normalized_ise': 'ISE/T', 'iae': 'IAE', 'itae': 
 # with SPEC 4's stand-in for that disturbance.
 PAPER_PEAK_ERRORS = {'Conventional SMC': 0.5303, 'Fuzzy-SMC': 0.5585}
 PAPER_DISTURBED = ('paper_disturbed', '1khz_disturbed')
+# One title per kind of report: with a deployment section it answers how tuned gains run in
+# a real loop; without one it reproduces the paper's comparison.
+TITLES = {'paper': 'Reproducing the paper: GA-SMC against Table 2, conventional SMC and '
+                   'Fuzzy-SMC',
+          'deployment': 'Tuning for deployment: the GA\'s chosen gains against the presets '
+                        'under delay, actuator limits and unseen plants'}
 
 
 def table_rows(episodes):
@@ -214,21 +219,25 @@ def _image(path, directory, caption):
     return [f'![{caption}]({os.path.relpath(path, directory)})', '', f'*{caption}*', '']
 
 
+def title(comparison):
+    """The report's title: TITLES['deployment'] with a deployment study, else the paper's."""
+    return TITLES['deployment' if comparison.studies.get('deployment') else 'paper']
+
+
 def _header_lines(comparison, rows, command, redrawn):
     """The title, where the episodes come from, the scenarios, the gains and the metric tables."""
     episodes = comparison.episodes
     run = comparison.runs[0] if comparison.runs else {}
-    now = datetime.now().astimezone().isoformat(timespec='seconds')
-    lines = ['# GA-SMC against Table 2, conventional SMC and Fuzzy-SMC', '']
-    lines += [f'- Recorded: {run.get("date", "?")} on {run.get("machine", "?")}',
-              f'- Command: `{run.get("command", "?")}`']
+    lines = [f'# {title(comparison)}', '']
+    lines += [f'- Command: `{run.get("command", "?")}`',
+              f'- Machine: {run.get("machine", "?")}']
     if redrawn:
-        lines += [f'- Redrawn from the bag(s) {", ".join(comparison.bags)} on {now} by '
-                  f'`{command}`']
+        lines += [f'- Redrawn from the bag(s) {", ".join(comparison.bags)} by `{command}`']
     lines += ['- Every episode ran over ROS (spawned `sim` + `smc` workers, lockstep) and is '
-              'recorded in the bag (`bag/`); the table and figures are computed from the '
-              'recorded `joint_states` and `smc/*` topics. Each episode was also run on the '
-              'twin: largest relative difference of any metric over ROS vs twin: '
+              'recorded in the bag the command writes (`bag/`); the table and figures are '
+              'computed from the recorded `joint_states` and `smc/*` topics. Each episode '
+              'was also run on the twin: largest relative difference of any metric over ROS '
+              'vs twin: '
               f'{_number(max((r["ros_vs_twin"] or 0.0) for r in rows), 2)}; '
               'bag vs live metrics: '
               f'{_number(max(r["bag_vs_live"] for r in rows), 2)}.', '',
@@ -332,11 +341,17 @@ def _tradeoff_section(tradeoff, directory, figure_dir):
 
 
 def _reproduce_lines(comparison):
+    """The commands that write this report again (run from where the first one ran)."""
     run = comparison.runs[0] if comparison.runs else {}
-    return ['## Reproduce', '',
-            f'- `{run.get("command", "ros2 run cyl_arm_ga compare")}`',
-            f'- Redraw from the bag: `ros2 run cyl_arm_ga compare --from-bags '
-            f'{comparison.bags[0] if comparison.bags else "DIR"}`',
+    front = (comparison.studies.get('deployment') or {}).get('front') or {}
+    tuning = ([f'- The deployment tuning, into the run directory `{front["directory"]}`: '
+               f'`{front["command"]}`'] if front.get('command') else [])
+    return ['## Reproduce', '', 'From the directory the commands ran in (their paths are '
+            'as given there):', '', *tuning,
+            f'- This report, its tables and figures, and the bag of its episodes (`bag/`): '
+            f'`{run.get("command", "ros2 run cyl_arm_ga compare")}`',
+            f'- Redraw from that bag, running nothing: `ros2 run cyl_arm_ga compare '
+            f'--from-bags {" ".join(comparison.bags) if comparison.bags else "DIR"}`',
             '- One row of the table: `ros2 run cyl_arm_ga evaluate --scenario NAME '
             '--preset PRESET` (or `--params-file best_gains.yaml`), same numbers.', '']
 
