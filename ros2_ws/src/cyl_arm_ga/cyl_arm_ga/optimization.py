@@ -206,7 +206,7 @@ class OptimizationRun:
             self.directory.write_history(ga.history)
             self.divergences.write()
         self.out(f'ga stopped because {ga.message}.')
-        # Where the seconds of this session went, for the closing lines (summary).
+        # Where the run's seconds went, for the closing lines (summary).
         self.timing = {'workers_ready_s': search_started - started,
                        'search_s': time.monotonic() - search_started}
         final = None

@@ -38,8 +38,8 @@ ISE_WINDOW = 2.0       # s: the ISE of the twin's 2 s episode
 TOLERANCE = 0.3        # relative: the realtime ISE within ±30 % of the twin's
 # The twin's 1khz_deploy episode applies each τ one period late. A loop that applied more
 # than a tenth of the window's torques later than that did not run the loop the twin
-# predicts (a loaded host: measured 20-57 periods at the 90th percentile under two CPU hogs,
-# 0-2 on a quiet one), so its ISE is not compared.
+# predicts (a host whose CPUs are busy with other work can lag tens of periods), so its ISE
+# is not compared.
 KEPT_DELAY_P90 = 1.0   # periods
 
 
