@@ -357,8 +357,9 @@ class OptimizationRun:
             'verification': self.verified,
             'worker_replacements': self.pool.replacements if self.pool else 0,
             'timing': self.timing,
-            'command': s.get('command'),
         }
+        if s.get('command'):   # the optimizer node's command line (a study's run has none)
+            result['command'] = s['command']
         self.directory.write_json('result.json', result)
         # The gains hold for the reference they were tuned on: one other than SPEC 2's goes
         # into the file, so that the smc it drives follows it.

@@ -209,7 +209,8 @@ class ParetoRun:
             self.verification = self.verify(result.chosen_config)
             timing['verification_s'] = time.monotonic() - verify_started
         summary = result_summary(result, p, wall)
-        summary['command'] = self.settings.get('command')
+        if self.settings.get('command'):   # the optimizer node's command line
+            summary['command'] = self.settings['command']
         summary['timing'] = timing
         summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)

@@ -287,9 +287,12 @@ def _scenario_figure_lines(episodes, directory, figure_dir):
                         f'Tracking errors from t = {scenario.error_window_start:g} s, where '
                         f'e_max is taken, {scenario.name}.{window}')
         lines += _image(paths['torques'], directory,
-                        f'Applied torque/force per joint, {scenario.name} (symlog).{window}')
+                        f'Applied torque/force per joint, {scenario.name} (symlog): the whole '
+                        f'episode as range and mean per bin, and a window sample by sample.'
+                        f'{window}')
         lines += _image(paths['sliding'], directory,
-                        f'Sliding variables s/b, {scenario.name} (symlog).{window}')
+                        f'Sliding variables s/b, {scenario.name} (symlog): the whole episode as '
+                        f'range and mean per bin, and a window sample by sample.{window}')
     return lines
 
 
@@ -304,8 +307,10 @@ def _convergence_lines(histories, directory, figure_dir):
                      f'best ISE {result["best_fitness"]:.6g} after {result["generations"]} '
                      f'generations, {result["evaluations"]} evaluations, '
                      f'{result["message"]} Run directory: `{history["directory"]}`.')
-    return lines + ['', *_image(path, directory, 'GA convergence: best and mean fitness per '
-                                'generation (from history.csv, recorded in the bag)')]
+    return lines + ['', *_image(path, directory, 'GA convergence: the best fitness so far and '
+                                'the median of each generation\'s bounded episodes; the '
+                                'diverged individuals (fitness 1e6) counted, not plotted '
+                                '(history.csv, recorded in the bag)')]
 
 
 def _robustness_section(robustness, directory, figure_dir):
