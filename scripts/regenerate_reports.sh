@@ -28,7 +28,7 @@ ros2 run cyl_arm_ga compare --scenarios 1khz_deploy 1khz_deploy_disturbed \
 
 find docs/results docs/deployment -type d \( -name bag -o -name logs \) -prune \
     -exec rm -rf {} +
-find docs/results docs/deployment -name checkpoint.json -delete
+find docs/results docs/deployment \( -name checkpoint.json -o -name '*.log' \) -delete
 if grep -rnE '(^|[ `(])/(work|tmp|home|root)/' docs/results docs/deployment; then
     echo 'regenerate_reports: an absolute path in the reports (above)' >&2
     exit 1

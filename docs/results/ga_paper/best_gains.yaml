@@ -1,4 +1,8 @@
 # GA best gains, scenario paper, seed 0: ISE 0.003578780838 (stall)
+# Tuned without actuation delay or actuator limits (scenario paper): run these gains only in the
+# lockstep loop (ros2 run cyl_arm_sim sim --ros-args -p scenario:=paper -p mode:=lockstep);
+# in a realtime loop they may diverge. Gains for a real loop (SPEC 5.1):
+# ros2 run cyl_arm_ga optimizer --ros-args -p objective:=pareto   (or: make run)
 # ros2 run cyl_arm_smc smc --ros-args --params-file best_gains.yaml
 /**:
   ros__parameters:

@@ -2,10 +2,11 @@
 
 It asks the GA (cyl_arm_ga.ga) for a generation, evaluates it on the twin (default) or over
 ROS on a pool of sim + smc workers, publishes the progress on `/optimizer/...`, prints one
-line per generation like MATLAB's `ga`, and keeps the run directory of SPEC 6.5 current:
-checkpoint.json and history.csv after every generation, then best_gains.yaml, result.json
-and the run bag. With `verify` the best gains are re-run over ROS and their metrics checked
-against the twin's to 1e-9 relative; a mismatch fails the run loudly.
+line per generation like MATLAB's `ga` (its diverged individuals counted in the line), and
+keeps the run directory of SPEC 6.5 current: checkpoint.json, history.csv and diverged.csv
+after every generation, then best_gains.yaml, result.json and the run bag. With `verify`
+the best gains are re-run over ROS and their metrics checked against the twin's to 1e-9
+relative; a mismatch fails the run loudly.
 """
 
 from datetime import datetime

@@ -35,7 +35,7 @@ def front_figure(front_f, chosen, presets, chattering_limit, title, path):
                       f'chattering {values["mean_chattering"]:.3g}'
                       + (f' ({diverged} plants diverged)' if diverged else ''))
     ax.axvline(chattering_limit, color='0.5', linestyle='--', linewidth=0.8,
-               label=f'chattering_limit {chattering_limit:.3g}')
+               label=f'chattering limit {chattering_limit:.3g}')
     ax.set_xscale('log')
     ax.set_yscale('log')
     ax.set_xlabel('mean chattering over the tuning plants (N/s, N·m/s)')

@@ -311,8 +311,8 @@ def pareto_summary(result, directory):
               f'{result["wall_time_s"]:.1f} s',
               *pareto_timing_lines(result),
               f'Run directory: {directory}',
-              '  result.json, front.csv, front.png, history.csv, best_gains.yaml, '
-              'checkpoint.json']
+              '  result.json, front.csv, front.png, history.csv, diverged.csv, '
+              'best_gains.yaml, checkpoint.json']
     for check in result.get('verification', []):
         lines.append(f'  verified over ROS (lockstep, nominal plant): ISE {check["ros_ise"]:.10g}'
                      f', twin {check["twin_ise"]:.10g}, largest relative difference '

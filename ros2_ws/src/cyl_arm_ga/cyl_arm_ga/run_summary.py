@@ -45,7 +45,7 @@ def summary(result, directory):
               f'{result["evaluations"]} evaluations, {result["wall_time_s"]:.1f} s',
               *timing_lines(result),
               f'Run directory: {directory}',
-              '  result.json, history.csv, best_gains.yaml, checkpoint.json'
+              '  result.json, history.csv, diverged.csv, best_gains.yaml, checkpoint.json'
               + (', bag/' if os.path.isdir(os.path.join(directory, 'bag')) else '')]
     lines += [f'  {line}' for line in deployment_warning(get_scenario(result['scenario']))]
     lines.append(f'  ros2 run cyl_arm_smc smc --ros-args --params-file '

@@ -15,6 +15,7 @@ sample.
 import os
 
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 import numpy as np
 
 from cyl_arm_ga.colours import colour as color
@@ -71,6 +72,7 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
         if reference is not None:
             t_ref, values = reference
             ax.plot(t_ref, values[:, i], 'k--', lw=1.2, label='reference $q_d$', zorder=5)
+        layers = _layers(episodes, draw, i)
         for episode in episodes:
             drawn = draw(episode, i)
             if drawn is None:
@@ -78,7 +80,8 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
             t, y = drawn
             text = label(episode) if i == 0 or reference is None else None
             if zoom:
-                _banded(ax, t, y, per_bin, color(episode.controller), text)
+                _banded(ax, t, y, per_bin, color(episode.controller), text,
+                        layers[episode.controller])
                 _samples(zoomed[i], t, y, color(episode.controller), zoom)
             else:
                 ax.plot(t, y, color=color(episode.controller), lw=0.9, label=text)
@@ -123,18 +126,30 @@ def bin_periods(scenario):
     return max(2, 2 * round(scenario.steps / (2 * BINS)))
 
 
-def _banded(ax, t, y, per_bin, colour, text):
+def _layers(episodes, draw, i):
+    """{controller: zorder} of joint i's lines: the smoother a signal, the higher it is drawn,
+    so that a chattering controller's mean never hides a smooth one."""
+    roughness = {}
+    for episode in episodes:
+        drawn = draw(episode, i)
+        if drawn is not None and len(drawn[1]) > 1:
+            roughness[episode.controller] = float(np.mean(np.abs(np.diff(drawn[1]))))
+    order = sorted(roughness, key=roughness.get, reverse=True)
+    return {name: 3 + rank for rank, name in enumerate(order)}
+
+
+def _banded(ax, t, y, per_bin, colour, text, zorder):
     """y(t) as its range (a band) and its mean (a line) over bins of `per_bin` samples: a
     signal that switches every period stays a readable band, a smooth one stays a line."""
     n = len(t) // per_bin * per_bin
     if n == 0:
-        ax.plot(t, y, color=colour, lw=0.9, label=text)
+        ax.plot(t, y, color=colour, lw=0.9, label=text, zorder=zorder)
         return
     bins = np.asarray(y[:n], dtype=float).reshape(-1, per_bin)
     centres = np.asarray(t[:n], dtype=float).reshape(-1, per_bin).mean(axis=1)
-    ax.fill_between(centres, bins.min(axis=1), bins.max(axis=1), color=colour, alpha=0.2,
-                    lw=0, step='mid')
-    ax.plot(centres, bins.mean(axis=1), color=colour, lw=1.0, label=text)
+    ax.fill_between(centres, bins.min(axis=1), bins.max(axis=1), color=colour, alpha=0.15,
+                    lw=0, step='mid', zorder=1)
+    ax.plot(centres, bins.mean(axis=1), color=colour, lw=1.0, label=text, zorder=zorder)
 
 
 def _samples(ax, t, y, colour, zoom):
@@ -262,6 +277,7 @@ def convergence(histories, path):
         counts.bar(generation, diverged, width=1.0, color=OTHER_COLOUR, alpha=0.25, lw=0,
                    label='diverged individuals (right axis)')
         counts.set_ylim(0, max(1, 3 * diverged.max()))   # the bars keep to the lower third
+        counts.yaxis.set_major_locator(MaxNLocator(integer=True))
         counts.set_ylabel('diverged individuals per generation', color=OTHER_COLOUR)
         ax.set_zorder(counts.get_zorder() + 1)
         ax.patch.set_visible(False)

@@ -101,8 +101,9 @@ def _front_lines(front, directory, figure_dir):
         return []
     path = front_figure(front['f'], front['chosen'], front['presets'],
                         front['chattering_limit'],
-                        f'Front over {front["plants"]} tuning plants of seed '
-                        f'{front["plant_seed"]}', os.path.join(figure_dir, 'front.png'))
+                        f'Tuning for deployment (one-period delay, actuator limits): the front '
+                        f'over {front["plants"]} tuning plants of seed {front["plant_seed"]}',
+                        os.path.join(figure_dir, 'front.png'))
     where = f' (run directory `{front["directory"]}`)' if front.get('directory') else ''
     return _image(path, directory, f'The front of the deployment tuning{where}, with the '
                   'presets on the same tuning plants and the chattering limit')
