@@ -45,6 +45,22 @@ def test_every_example_says_what_it_shows_and_is_short():
         assert len(text.splitlines()) < 60, name
 
 
+def test_no_example_imports_ros():
+    """Each example's imports in a fresh interpreter load neither rclpy nor a message
+    package (the examples use the ROS-free library under the nodes)."""
+    for name in sorted(n for n in os.listdir(EXAMPLES) if n.endswith('.py')):
+        path = os.path.join(EXAMPLES, name)
+        probe = ('import importlib.util, sys\n'
+                 f'spec = importlib.util.spec_from_file_location("example", {path!r})\n'
+                 'spec.loader.exec_module(importlib.util.module_from_spec(spec))\n'
+                 'print(sorted(m for m in sys.modules if m.split(".")[0] in '
+                 '("rclpy", "std_msgs", "sensor_msgs")))')
+        completed = subprocess.run([sys.executable, '-c', probe], capture_output=True,
+                                   text=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
+        assert completed.returncode == 0, completed.stderr
+        assert completed.stdout.strip() == '[]', (name, completed.stdout)
+
+
 def test_simulate_episode_prints_the_twins_metrics():
     output = run_example('simulate_episode.py', 'conventional_smc', '1khz')
     episode = twin_episode(EpisodeSpec(get_scenario('1khz'), load_preset('conventional_smc')))
