@@ -19,6 +19,7 @@ import os
 import re
 import sys
 
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAGE = os.path.join(ROOT, 'docs', 'reference', 'nodes.md')
 
@@ -114,9 +115,10 @@ def with_tables(text, tables):
     for node_name, body in tables.items():
         begin, end = markers(node_name)
         pattern = re.compile(re.escape(begin) + r'.*?' + re.escape(end), re.DOTALL)
-        if not pattern.search(text):
+        found = pattern.search(text)
+        if not found:
             raise ValueError(f'{PAGE}: no markers {begin} … {end}')
-        text = pattern.sub(lambda _: f'{begin}\n{body}{end}', text)
+        text = text[:found.start()] + f'{begin}\n{body}{end}' + text[found.end():]
     return text
 
 

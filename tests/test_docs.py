@@ -77,9 +77,10 @@ def declared():
 
 
 def ros2_runs(page):
-    """(package, executable, the rest of the command) of each `ros2 run` a page shows."""
+    """(package, executable, the rest of the command) of each `ros2 run` a page shows; ROS
+    package names are lower case (REP 144), so `ros2 run PACKAGE EXECUTABLE` is prose."""
     for line in code_of(_read(page)):
-        for match in re.finditer(r'ros2 run (\S+) (\S+)(.*?)(?=ros2 run|$)', line):
+        for match in re.finditer(r'ros2 run ([a-z]\w*) ([a-z]\w*)(.*?)(?=ros2 run|$)', line):
             yield match.group(1), match.group(2), match.group(3)
 
 
