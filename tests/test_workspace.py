@@ -163,10 +163,10 @@ def test_every_package_has_a_place_in_the_stack():
     assert set(LAYERS) == set(PACKAGES)
 
 
-def test_every_package_has_a_readme_and_a_line_in_the_readme_layout():
-    with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
+def test_every_package_has_a_readme_and_a_line_in_the_docs_source_layout():
+    with open(os.path.join(ROOT, 'docs', 'README.md'), encoding='utf-8') as stream:
         readme = stream.read()
-    layout = readme[readme.index('\n## Layout\n'):]
+    layout = readme[readme.index('\n## Source layout\n'):]
     layout = layout[:layout.index('\n## ', 1)]
     for package in PACKAGES:
         assert os.path.isfile(os.path.join(ROOT, 'ros2_ws', 'src', package, 'README.md')), package
