@@ -194,7 +194,7 @@ class OptimizationRun:
                 'elapsed_s': elapsed, 'verified': self.verified})
             self.directory.write_history(ga.history)
         self.out(f'ga stopped because {ga.message}.')
-        # Where the seconds of this session went, for the closing lines (summary).
+        # Where the seconds of this run went, for the closing lines (summary).
         self.timing = {'workers_ready_s': search_started - started,
                        'search_s': time.monotonic() - search_started}
         final = None

@@ -1,7 +1,7 @@
 """`ros2 run cyl_arm_ga pair`: a worker's `sim` and `smc` nodes in one process, spun by one
 executor, as a ROS 2 component container holds several nodes. They are the same nodes with
 the same names, topics, services and parameters as the two executables; only a lockstep
-step no longer wakes two processes (bench/README.md, figure 5). A `-p` or `--params-file`
+step does not wake two processes (bench/README.md, figure 5). A `-p` or `--params-file`
 value applies to whichever of the two declares it (their parameter names are disjoint).
 
     ros2 run cyl_arm_ga pair --ros-args -r __ns:=/w1 -p scenario:=1khz -p mode:=lockstep

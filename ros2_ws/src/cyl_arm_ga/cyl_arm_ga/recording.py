@@ -1,8 +1,8 @@
 """Recording workers' episodes into a bag without lagging their lockstep loop.
 
 The bag Recorder is executor-driven: one callback per executor round is far slower than the
-sim + smc loop produces messages on a loaded machine, and once its queue was full the loop's
-reliable writers stalled (workers making no progress for 30 s mid-episode). A tap instead
+sim + smc loop produces messages on a loaded machine, and once its queue is full the loop's
+reliable writers stall (workers make no progress mid-episode). A tap instead
 takes every message (raw CDR bytes, with the middleware's receive and source timestamps)
 straight from the subscriptions of a node of its own that no executor spins, whenever it is
 drained: by the caller's episode loop (the optimizer) or by a thread of its own (compare).
@@ -48,8 +48,8 @@ TAP_QOS = RECORDER_QOS
 MATCH_TIMEOUT = 10.0  # s for every tapped topic's writer to be matched with the tap
 # A worker reads two of its own topics (its smc the states, its sim the commands), so a
 # writer's count of readers that includes the tap is at least one more. Without this floor,
-# a tap whose process had not yet discovered the smc's reader took the sim's count of one
-# (the smc alone) for its own: under load a recording then held 3 of an episode's 251 states.
+# a tap whose process has not yet discovered the smc's reader takes the sim's count of one
+# (the smc alone) for its own, and under load a recording can start late and miss states.
 WORKER_OWN_READERS = {JOINT_STATES: 1, COMMANDS: 1}
 DRAIN_PERIOD = 0.002  # s between two drains of the drain thread
 # The smc answers each state with one command, so a complete recording holds at least as

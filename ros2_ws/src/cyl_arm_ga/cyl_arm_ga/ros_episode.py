@@ -55,8 +55,8 @@ from cyl_arm_sim.simulator import READY
 from cyl_arm_smc.laws import ControllerConfig
 
 
-# s: a call still unanswered after this is sent again. A call or its answer can be lost (one
-# CI run: a worker's smc never answered a parameter call, after many). Setting the same values
+# s: a call still unanswered after this is sent again. A call or its answer can be lost (a
+# worker's smc can leave one parameter call of many unanswered). Setting the same values
 # twice is harmless, and only an answer to this episode's call moves the episode on; a reset
 # is sent again only while its episode is not announced, and should both resets happen, the
 # second one starts the episode over (the sim's sim/episode_states start at its state 0).

@@ -3,9 +3,8 @@
 A Python signal handler runs between two bytecodes of the main thread, and under the
 EventsExecutor that can be inside a subscription or timer callback its C++ `spin_once`
 called: an exception raised there unwinds through C++ that does not expect one, and the
-optimizer died of a segmentation fault on SIGTERM (tenth session, 1 of 2 fault tests in a
-fresh-clone run; 1 in 30 runs stopped by hand). Inside `spin_once` the stop is held, and
-raised as soon as it returns.
+process can die of a segmentation fault. Inside `spin_once` the stop is held, and raised as
+soon as it returns.
 """
 
 import signal

@@ -12,8 +12,8 @@ The QoS of `joint_states`, by the sim's mode: what its writer offers and a contr
   millisecond later), not a burst of old ones: `ros2 topic echo /joint_states --once` prints
   one. The history is 100 states (0.1 s at 1 kHz), not 10: a reliable writer drops what a
   reader has not acknowledged once its history is full, and on a busy host a reader's
-  acknowledgements can be held up for more than 10 ms (an `echo --once` printed "A message
-  was lost!!!" while the test suite ran on both cores, and did once more with 100).
+  acknowledgements can be held up for more than 10 ms. (On a busy host an `echo --once` can
+  still print "A message was lost!!!"; the history's depth is not its only cause.)
 - `lockstep`: the sim publishes a state and waits for its command, so a controller that
   starts late must still get the current state (transient local), and a reliable writer
   can only resend what it still holds, so a reader slower than the loop (a recorder, the

@@ -2,8 +2,8 @@
 
 The default is rclpy's experimental EventsExecutor: a lockstep step costs less with it than
 with the SingleThreadedExecutor (bench/README.md, figure 3). In this Jazzy build its own
-`spin()` executes no callback at all (no subscription, timer or service: hence the earlier
-"parameter calls are never answered") and ignores shutdown, while `spin_once()` works,
+`spin()` executes no callback at all (no subscription, timer or service: parameter calls
+would never be answered) and ignores shutdown, while `spin_once()` works,
 services included, so it is driven here by a `spin_once()` loop. CYL_ARM_EXECUTOR=single
 selects the SingleThreadedExecutor (what `rclpy.spin` uses), as does an rclpy without the
 EventsExecutor.
