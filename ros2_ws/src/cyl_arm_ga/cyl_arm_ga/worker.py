@@ -1,6 +1,8 @@
-"""`ros2 run cyl_arm_ga worker`: one `sim` + `smc` pair in lockstep under a namespace, as the
-optimizer spawns them (cyl_arm_ga.workers.Worker), to start on another host of the same ROS 2
-domain. The optimizer attaches with `-p spawn_workers:=false -p worker_namespaces:=[...]`.
+"""`ros2 run cyl_arm_ga worker`: one lockstep `sim` + `smc` pair under a namespace.
+
+It runs them as the optimizer spawns them (cyl_arm_ga.workers.Worker), to start on another
+host of the same ROS 2 domain. The optimizer attaches with `-p spawn_workers:=false
+-p worker_namespaces:=[...]`.
 
     ros2 run cyl_arm_ga worker --namespace /w1 --scenario 1khz
     ros2 run cyl_arm_ga worker --ros-args -r __ns:=/w1 -p scenario:=1khz
