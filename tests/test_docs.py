@@ -18,9 +18,11 @@ import parameter_tables  # noqa: E402
 
 
 def _pages():
-    pages = [os.path.join(ROOT, 'README.md')]
+    """The README, the changelog, docs/ and the READMEs of the packages and the ros2 tool."""
+    pages = [os.path.join(ROOT, 'README.md'), os.path.join(ROOT, 'CHANGELOG.md')]
     pages += sorted(glob.glob(os.path.join(ROOT, 'docs', '**', '*.md'), recursive=True))
-    return pages
+    pages += sorted(glob.glob(os.path.join(ROOT, 'ros2_ws', 'src', '*', 'README.md')))
+    return pages + [os.path.join(ROOT, 'tools', 'ros2cli', 'README.md')]
 
 
 PAGES = _pages()
