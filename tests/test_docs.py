@@ -196,7 +196,8 @@ def test_every_link_leads_to_a_file_and_heading(page):
     assert not broken, f'{os.path.relpath(page, ROOT)} links to nothing: {broken}'
 
 
-HISTORY = re.compile(r'session|issue [0-9]|load average|UTC', re.IGNORECASE)
+# UTC as a word: "outcome" holds the letters too.
+HISTORY = re.compile(r'session|issue [0-9]|load average|\bUTC\b', re.IGNORECASE)
 # The senses of "session" that are not history: pytest's and a process's.
 NOT_HISTORY = ("scope='session'", 'pytest session', 'test session', 'its own session',
                'session fixture')
