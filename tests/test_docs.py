@@ -95,11 +95,16 @@ def test_every_ros2_run_names_an_executable_of_the_workspace(page):
         f'{missing}'
 
 
+def make_targets_named(page):
+    """The targets of each `make TARGET` a page shows (`make run OBJECTIVE=ise`: run)."""
+    return {m for line in code_of(_read(page))
+            for m in re.findall(r'(?:^|[;&(]\s*|\s)make ([a-z][\w-]*)(?![\w=-])', line)}
+
+
 @pytest.mark.parametrize('page', PAGES, ids=PAGE_IDS)
 def test_every_make_target_a_page_names_is_in_the_makefile(page):
     targets = make_targets()
-    named = {m for line in code_of(_read(page))
-             for m in re.findall(r'(?:^|[;&(]\s*|\s)make ([a-z][\w-]*)(?![\w=-])', line)}
+    named = make_targets_named(page)
     assert not named - targets, f'{os.path.relpath(page, ROOT)} names make targets the ' \
         f'Makefile lacks: {sorted(named - targets)} (it has {sorted(targets)})'
 
@@ -136,6 +141,15 @@ def test_every_parameter_a_page_sets_is_declared_by_its_node(page, declared):
         f'{unknown}'
 
 
+def test_the_command_reader_sees_continued_lines_and_inline_code_not_prose(tmp_path):
+    page = tmp_path / 'page.md'
+    page.write_text('```bash\nros2 run cyl_arm_ga optimizer --ros-args \\\n'
+                    '  -p seed:=1   # not -p x:=2\nmake bench\n```\n'
+                    'Then `make run ARGS="-p plants:=4"`; make sure of it.\n', encoding='utf-8')
+    assert sorted(name for _, name, _, _ in shown_parameters(str(page))) == ['plants', 'seed']
+    assert make_targets_named(str(page)) == {'bench', 'run'}
+
+
 def table_rows(text, node):
     """name -> default cell of the node's table between its markers in nodes.md."""
     begin, end = parameter_tables.markers(node)
@@ -163,7 +177,7 @@ def test_the_parameter_table_lists_every_declared_parameter_with_its_default(nod
     assert not wrong, f'docs/reference/nodes.md: {node} defaults (table, declared): {wrong}'
 
 
-def test_the_table_parser_sees_a_changed_default():
+def test_the_table_parser_reads_each_default_beside_an_escaped_pipe():
     text = parameter_tables.with_tables(
         '<!-- parameters:sim:begin -->\n<!-- parameters:sim:end -->',
         {'sim': parameter_tables.table([('mode', 'string', "'lockstep'", '—', 'no', 'x|y')])})
@@ -179,8 +193,9 @@ def _anchors(path):
     return anchors
 
 
-@pytest.mark.parametrize('page', PAGES, ids=PAGE_IDS)
-def test_every_link_leads_to_a_file_and_heading(page):
+def broken_links(page):
+    """The relative links of a page (outside code blocks) that lead to no file, or to no
+    heading of a Markdown file."""
     text = re.sub(r'^```.*?^```', '', _read(page), flags=re.DOTALL | re.MULTILINE)
     broken = []
     for target in re.findall(r'\]\(([^)\s]+)(?:\s+"[^"]*")?\)', text):
@@ -193,7 +208,21 @@ def test_every_link_leads_to_a_file_and_heading(page):
             broken.append(target)
         elif anchor and resolved.endswith('.md') and anchor not in _anchors(resolved):
             broken.append(target)
+    return broken
+
+
+@pytest.mark.parametrize('page', PAGES, ids=PAGE_IDS)
+def test_every_link_leads_to_a_file_and_heading(page):
+    broken = broken_links(page)
     assert not broken, f'{os.path.relpath(page, ROOT)} links to nothing: {broken}'
+
+
+def test_the_link_check_finds_a_missing_file_and_a_missing_heading(tmp_path):
+    (tmp_path / 'other.md').write_text('# `sim` — the plant\n', encoding='utf-8')
+    page = tmp_path / 'page.md'
+    page.write_text('[a](other.md#sim--the-plant) [b](other.md#smc) [c](gone.md) '
+                    '[d](https://example.org/x) [e](#here)\n\n## Here\n', encoding='utf-8')
+    assert broken_links(str(page)) == ['other.md#smc', 'gone.md']
 
 
 # UTC as a word: "outcome" holds the letters too.
@@ -204,18 +233,31 @@ NOT_HISTORY = ("scope='session'", 'pytest session', 'test session', 'its own ses
 HISTORY_PAGES = PAGES + [os.path.join(ROOT, 'bench', 'README.md')]
 
 
-@pytest.mark.parametrize('page', HISTORY_PAGES,
-                         ids=[os.path.relpath(p, ROOT) for p in HISTORY_PAGES])
-def test_no_page_tells_the_history_of_its_development(page):
+def history_lines(text):
+    """The lines of `text` that tell development history, with their numbers."""
     found = []
-    for number, line in enumerate(_read(page).splitlines(), 1):
+    for number, line in enumerate(text.splitlines(), 1):
         cleared = line
         for phrase in NOT_HISTORY:
             cleared = re.sub(re.escape(phrase), '', cleared, flags=re.IGNORECASE)
         if HISTORY.search(cleared):
             found.append(f'{number}: {line.strip()[:120]}')
+    return found
+
+
+@pytest.mark.parametrize('page', HISTORY_PAGES,
+                         ids=[os.path.relpath(p, ROOT) for p in HISTORY_PAGES])
+def test_no_page_tells_the_history_of_its_development(page):
+    found = history_lines(_read(page))
     assert not found, f'{os.path.relpath(page, ROOT)} tells development history:\n' + \
         '\n'.join(found)
+
+
+def test_the_history_check_tells_a_dated_run_from_a_pytest_session():
+    text = ('The outcome of a pytest session fixture.\n'
+            'Measured at 17:02 UTC, load average 3, in the ninth session (issue 18).\n'
+            'The daemon runs in its own session.\n')
+    assert [line.split(':')[0] for line in history_lines(text)] == ['2']
 
 
 def test_the_readme_reads_in_five_minutes():
