@@ -129,6 +129,8 @@ def shown_parameters(page):
 def test_every_parameter_a_page_sets_is_declared_by_its_node(page, declared):
     unknown = []
     for nodes, name, command, (package, exe) in shown_parameters(page):
+        if name in parameter_tables.RCLPY_PARAMETERS:
+            continue  # every node has them
         if (package, exe) == ('cyl_arm_ga', 'worker'):
             known = name in WORKER_PARAMETERS
         elif nodes and all(node in declared for node in nodes):
