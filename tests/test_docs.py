@@ -86,13 +86,26 @@ def ros2_runs(page):
             yield match.group(1), match.group(2), match.group(3)
 
 
+def installed_executables(package):
+    """The executables of an installed ROS package other than the workspace's (the ament
+    index's lib/<package>/), or None when it is not installed here."""
+    from ament_index_python.packages import get_package_prefix
+    from ament_index_python.packages import PackageNotFoundError
+    try:
+        directory = os.path.join(get_package_prefix(package), 'lib', package)
+    except PackageNotFoundError:
+        return None
+    return set(os.listdir(directory)) if os.path.isdir(directory) else set()
+
+
 @pytest.mark.parametrize('page', PAGES, ids=PAGE_IDS)
 def test_every_ros2_run_names_an_executable_of_the_workspace(page):
     executables = console_scripts()
     missing = [f'ros2 run {package} {exe}' for package, exe, _ in ros2_runs(page)
-               if exe not in executables.get(package, ())]
-    assert not missing, f'{os.path.relpath(page, ROOT)} names executables that do not exist: ' \
-        f'{missing}'
+               if exe not in (executables[package] if package in executables
+                              else installed_executables(package) or ())]
+    assert not missing, f'{os.path.relpath(page, ROOT)} names executables that neither the ' \
+        f'workspace nor an installed package has: {missing}'
 
 
 def make_targets_named(page):
