@@ -84,7 +84,10 @@ def declared_parameters(node_name):
                     default = node.get_parameter(name).value
                 except ParameterUninitializedException:
                     default = None
-                rows.append((name, TYPE_NAMES.get(descriptor.type, str(descriptor.type)),
+                kind = TYPE_NAMES.get(descriptor.type, str(descriptor.type))
+                if descriptor.dynamic_typing:
+                    kind = 'any' if default is None else f'{kind} (any)'
+                rows.append((name, kind,
                              format_value(default), format_range(descriptor),
                              'yes' if descriptor.read_only else 'no',
                              descriptor.description))
