@@ -1,5 +1,7 @@
 """The front of a deployment tuning beside the presets, drawn headless (Agg, no pyplot)."""
 
+import textwrap
+
 import numpy as np
 
 from cyl_arm_ga.colours import colour
@@ -40,7 +42,7 @@ def front_figure(front_f, chosen, presets, chattering_limit, title, path):
     ax.set_yscale('log')
     ax.set_xlabel('mean chattering over the tuning plants (N/s, N·m/s)')
     ax.set_ylabel('mean ISE over the tuning plants')
-    ax.set_title(title, fontsize=10)
+    ax.set_title(textwrap.fill(title, 75), fontsize=10)  # a long title fits the figure
     ax.grid(True, which='both', alpha=0.3)
     ax.legend(fontsize=8)
     figure.tight_layout()
