@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'smc = cyl_arm_smc.smc_node:main',
+            'smc_managed = cyl_arm_smc.managed_smc_node:main',
         ],
     },
 )

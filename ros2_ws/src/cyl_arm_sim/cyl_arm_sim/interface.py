@@ -106,14 +106,26 @@ def loop_wired(counts):
 # How often a node looks at its match counts for those statuses.
 MATCH_CHECK_PERIOD = 0.25  # s
 
-# The command's layout label: `theta1,q2,q3@<stamp ns>`, the stamp of the state it answers
-# (ros2_control's effort controllers ignore the layout).
+# The command's layout label: `theta1,q2,q3@<stamp ns>`, the controller's joints and the
+# stamp of the state it answers (ros2_control's effort controllers ignore the layout).
 COMMAND_LABEL_PREFIX = ','.join(JOINT_NAMES) + '@'
+# The label of the zero command a controller sends when it stops commanding (stale state,
+# deactivation): it answers no state, so a lockstep sim does not step on it.
+STOP_LABEL_SUFFIX = '@stop'
 
 
-def command_label(stamp_ns):
+def command_label(stamp_ns, joints=JOINT_NAMES):
     """The layout label of the command that answers the state stamped `stamp_ns`."""
-    return f'{COMMAND_LABEL_PREFIX}{stamp_ns}'
+    return f"{','.join(joints)}@{stamp_ns}"
+
+
+def stop_label(joints=JOINT_NAMES):
+    """The layout label of a controller's zero command when it stops commanding."""
+    return ','.join(joints) + STOP_LABEL_SUFFIX
+
+
+def is_stop_label(label):
+    return bool(label) and label.endswith(STOP_LABEL_SUFFIX)
 
 
 # sim/episode_states: a lockstep episode's states in one message when the episode ends (done

@@ -44,6 +44,7 @@ from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import COMMANDS
 from cyl_arm_sim.interface import EPISODE_KEY
 from cyl_arm_sim.interface import EPISODE_STATES_QOS
+from cyl_arm_sim.interface import is_stop_label
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
 from cyl_arm_sim.interface import MODE_KEY
@@ -210,8 +211,8 @@ class SimNode(Node):
                                  f'(theta1 N·m, q2 N, q3 N); the plant does not move')
             return
         self.latest_command = command
-        if self.mode != 'lockstep' or not self.sim.advancing:
-            return
+        if self.mode != 'lockstep' or not self.sim.advancing or is_stop_label(label):
+            return  # a controller's stop answers no state: held, as in realtime, never stepped
         answered = stamp_in_label(label)
         self._controller_labels = answered is not None
         if answered is not None and answered != self.sim.stamp_ns:

@@ -118,11 +118,12 @@ def short(name, duration):
 class Offline:
     """The controller the node should be, run here on the states the node received."""
 
-    def __init__(self, config):
+    def __init__(self, config, origin_ns=0):
         self.config = config
         self.reference = paper_reference()
         self.nominal = PlantParams().as_array()
         self.memory = new_state()
+        self.origin_ns = origin_ns  # the stamp of the first state the node answered
 
     def step(self, state, config=None):
         """One control step on a JointState: [τ, s, e, q_d, v] (5, 3). `config` changes the
@@ -130,7 +131,7 @@ class Offline:
         self.config = config or self.config
         x = np.array([*state.position, *state.velocity])
         out = np.zeros((5, 3))
-        control(stamp_ns(state) / 1e9, x, self.config.gene_array(),
+        control((stamp_ns(state) - self.origin_ns) / 1e9, x, self.config.gene_array(),
                 self.config.settings_array(), self.reference, self.nominal, self.memory, out)
         return out
 
@@ -694,7 +695,8 @@ def test_a_state_in_another_writer_s_layout_is_read_by_joint_name(processes, ros
     try:
         send_until(reordered, lambda: answers(1_000_000) and references,
                    'the answer to a state with its joints in another order and its diagnostics')
-        out = Offline(CONVENTIONAL).step(ordered)
+        # the first state answered is the reference's t = 0
+        out = Offline(CONVENTIONAL, origin_ns=1_000_000).step(ordered)
         assert_bitwise_equal(answers(1_000_000)[0].data, out[TAU])
         assert references[0].header == reordered.header  # the state's stamp and frame_id
         assert list(references[0].name) == JOINT_NAMES
@@ -709,7 +711,7 @@ def test_a_state_in_another_writer_s_layout_is_read_by_joint_name(processes, ros
         send_until(in_order, lambda: answers(3_000_000), 'the answer to the next state')
         assert not answers(2_000_000), 'a state that lacks a joint was answered'
         assert_bitwise_equal(answers(3_000_000)[0].data,
-                             Offline(CONVENTIONAL).step(in_order)[TAU])
+                             Offline(CONVENTIONAL, origin_ns=1_000_000).step(in_order)[TAU])
     finally:
         executor.shutdown()
         node.destroy_node()
