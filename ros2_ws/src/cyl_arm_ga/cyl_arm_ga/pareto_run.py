@@ -9,6 +9,7 @@ metric is checked against the twin's to 1e-9 relative. The worker starts with th
 is ready when the search ends.
 """
 
+import dataclasses
 import math
 import os
 import time
@@ -184,8 +185,19 @@ class ParetoRun:
         summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)
         if result.chosen_config is not None:
-            self.directory.write_best_gains(result.chosen_config, gains_header(summary))
+            self.directory.write_best_gains(
+                deployed_config(result.chosen_config, self.tuning.problem.scenario),
+                gains_header(summary))
         return summary
+
+
+def deployed_config(config, scenario):
+    """The chosen gains as the smc should run them on an arm: its command saturated at the
+    scenario's torque limit and actuator limit, the limits the sim applied while the gains
+    were tuned (on an arm nothing else saturates the command)."""
+    limit = tuple(min(own, actuator)
+                  for own, actuator in zip(config.torque_limit, scenario.actuator_limit))
+    return dataclasses.replace(config, torque_limit=limit)
 
 
 def history_line(row):
