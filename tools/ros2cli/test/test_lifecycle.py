@@ -133,3 +133,13 @@ def test_list_prints_the_available_transitions(managed, ros2_many):
     assert len(lines) == 3 * len(labels) and len(labels) > 10  # the whole graph
     assert '- activate [3]' in labels and '- deactivate [4]' in labels
     assert (missing.returncode, missing.stderr) == (1, 'Node not found\n')
+
+
+def test_help_lists_the_four_verbs(ros2):
+    result = ros2('lifecycle', '--help')
+    assert result.returncode == 0
+    listed = result.stdout.split('Commands:\n', 1)[1].split('\n\n')[0].splitlines()
+    assert listed == ['  get    Get lifecycle state for one or more nodes',
+                      '  list   Output a list of available transitions',
+                      '  nodes  Output a list of nodes with lifecycle',
+                      '  set    Trigger lifecycle state transition']
