@@ -18,6 +18,7 @@ deactivation. The tuned gains file carries the scenario's actuator limits as tor
 """
 
 import dataclasses
+import json
 import os
 import subprocess
 import threading
@@ -38,6 +39,10 @@ from std_msgs.msg import Float64MultiArray
 from cyl_arm_ga.realtime_check import analyse
 from cyl_arm_ga.realtime_check import twin_prediction
 from cyl_arm_ga.workers import executable
+from cyl_arm_sim.interface import ARM_MARKERS
+from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_sim.interface import SMC_REFERENCE
+from cyl_arm_sim.interface import SMC_TRACKING_ERROR
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
@@ -305,3 +310,27 @@ def test_the_managed_smc_commands_between_activate_and_deactivate(
     finally:
         arm.close()
         lifecycle.close()
+
+
+def test_the_foxglove_layout_shows_topics_the_sim_and_the_smc_publish():
+    """docs/tutorials/foxglove-layout.json: its 3D panel draws arm_markers, its plots read
+    fields of joint_states and the smc's diagnostics (message paths `/topic.field[i]`)."""
+    path = os.path.join(os.path.dirname(__file__), '..', 'docs', 'tutorials',
+                        'foxglove-layout.json')
+    with open(path) as stream:
+        layout = json.load(stream)
+    published = {f'/{name}' for name in (ARM_MARKERS, JOINT_STATES, SMC_REFERENCE,
+                                          SMC_TRACKING_ERROR)}
+    panels = layout['configById']
+    assert set(panels['3D!arm']['topics']) == {f'/{ARM_MARKERS}'}
+    plotted = {p['value'].split('.')[0] for panel in panels.values()
+               for p in panel.get('paths', [])}
+    assert plotted <= published and len(plotted) == 3
+    fields = {p['value'].split('.', 1)[1].split('[')[0] for panel in panels.values()
+              for p in panel.get('paths', [])}
+    assert fields <= {'position', 'effort'}
+
+    def panel_ids(node):
+        return [node] if isinstance(node, str) else [
+            *panel_ids(node['first']), *panel_ids(node['second'])]
+    assert sorted(panel_ids(layout['layout'])) == sorted(panels)

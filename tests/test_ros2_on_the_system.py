@@ -27,9 +27,9 @@ LOST_NOTICES = re.compile(r'(A message was lost!!!\n\ttotal count change:\d+\n'
                           r'\ttotal count: \d+---\n)*')
 PRINTED_HALF = 0.0005  # s: half the last digit of hz's min and max
 NODES = [f'{NS}/sim', f'{NS}/smc']
-TOPICS = ['/live/effort_controller/commands', '/live/joint_states', '/live/sim/status',
-          '/live/smc/reference', '/live/smc/sliding_surface', '/live/smc/status',
-          '/live/smc/tracking_error',
+TOPICS = ['/live/arm_markers', '/live/effort_controller/commands', '/live/joint_states',
+          '/live/robot_description', '/live/sim/status', '/live/smc/reference',
+          '/live/smc/sliding_surface', '/live/smc/status', '/live/smc/tracking_error',
           '/parameter_events', '/rosout']
 
 

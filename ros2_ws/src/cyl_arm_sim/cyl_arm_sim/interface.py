@@ -45,6 +45,8 @@ SMC_REFERENCE = 'smc/reference'                # sensor_msgs/JointState, the smc
 SMC_TRACKING_ERROR = 'smc/tracking_error'
 SMC_SLIDING_SURFACE = 'smc/sliding_surface'
 SMC_STATUS = 'smc/status'                      # diagnostic_msgs/DiagnosticStatus (STATUS_QOS)
+ROBOT_DESCRIPTION = 'robot_description'        # std_msgs/String, the URDF (latched)
+ARM_MARKERS = 'arm_markers'                    # visualization_msgs/MarkerArray (realtime)
 SIM_NODE = 'sim'                               # node names (their parameter services)
 SMC_NODE = 'smc'
 
@@ -189,6 +191,9 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SMC_COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # A reader of every status of an episode (the ROS episode, the realtime loop).
 STATUS_READER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# robot_description: as robot_state_publisher offers it (a viewer that joins late gets it).
+ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # sim/episode_states: the last episode reaches a reader that joins late.
 EPISODE_STATES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -1,10 +1,14 @@
 """The `sim` node: the arm's plant over ROS 2.
 
 Publishes `joint_states` (sensor_msgs/JointState: theta1, q2, q3; effort = the τ applied over
-the last period, after the actuator's delay and limits; stamp = simulated time) and
-`sim/status` (diagnostic_msgs/DiagnosticStatus), subscribes `effort_controller/commands`
-(std_msgs/Float64MultiArray, as ros2_control's JointGroupEffortController), serves `sim/reset`
-(std_srvs/Trigger), and publishes `/clock` when `publish_clock` is true. All names are
+the last period, after the actuator's delay and limits; stamp = simulated time),
+`sim/status` (diagnostic_msgs/DiagnosticStatus), `robot_description` (std_msgs/String: the
+arm's URDF with the plant's masses, reliable and transient local as robot_state_publisher
+offers it) and, in realtime mode, `arm_markers` (visualization_msgs/MarkerArray of the arm in
+the frame `world`, `markers_rate` times per second of wall time); subscribes
+`effort_controller/commands` (std_msgs/Float64MultiArray, as ros2_control's
+JointGroupEffortController), serves `sim/reset` (std_srvs/Trigger), and publishes `/clock`
+when `publish_clock` is true. All names are
 relative: `-r __ns:=/w1` makes a worker.
 
 Modes: `lockstep` — each command advances exactly one control period, then the next state is
@@ -36,9 +40,13 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
+from cyl_arm_sim.arm_description import arm_urdf
 from cyl_arm_sim.episode_states import EpisodeStates
+from cyl_arm_sim.interface import ARM_MARKERS
 from cyl_arm_sim.interface import COMMAND_QOS
 from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
 from cyl_arm_sim.interface import COMMANDS
@@ -49,6 +57,8 @@ from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
 from cyl_arm_sim.interface import MODE_KEY
 from cyl_arm_sim.interface import REASON_KEY
+from cyl_arm_sim.interface import ROBOT_DESCRIPTION
+from cyl_arm_sim.interface import ROBOT_DESCRIPTION_QOS
 from cyl_arm_sim.interface import SIM_EPISODE_STATES
 from cyl_arm_sim.interface import SIM_NODE
 from cyl_arm_sim.interface import SIM_RESET
@@ -62,6 +72,7 @@ from cyl_arm_sim.interface import STATUS_QOS
 from cyl_arm_sim.interface import STATUS_READERS_KEY
 from cyl_arm_sim.interface import STEP_KEY
 from cyl_arm_sim.interface import TIME_KEY
+from cyl_arm_sim.markers import arm_markers
 from cyl_arm_sim.sim_parameters import config_from_values
 from cyl_arm_sim.sim_parameters import declare_sim_parameters
 from cyl_arm_sim.simulator import DIVERGED
@@ -94,6 +105,7 @@ class SimNode(Node):
         self.add_post_set_parameters_callback(self.apply_parameters_callback)
         self.sim = None
         self.timer = None
+        self.markers_timer = None
         self._published_at = None  # monotonic s of the last state published
         self._controller_labels = None  # whether its commands say what they answer (None: ?)
         self._last_warning = 0.0
@@ -119,6 +131,10 @@ class SimNode(Node):
             Float64MultiArray, COMMANDS, self.command_callback, COMMAND_QOS, raw=True)
         self.reset_service = self.create_service(Trigger, SIM_RESET, self.reset_callback)
         self.latest_command = [0.0, 0.0, 0.0]
+        self.description_publisher = self.create_publisher(String, ROBOT_DESCRIPTION,
+                                                           ROBOT_DESCRIPTION_QOS)
+        self.description_publisher.publish(String(data=arm_urdf(self.sim.config.plant)))
+        self.markers_publisher = self.create_publisher(MarkerArray, ARM_MARKERS, 1)
         # The timers run on the steady clock, as the periods they count (time.monotonic):
         # on the node's clock (system time) a step back of the wall clock would stall them.
         self._steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
@@ -162,8 +178,11 @@ class SimNode(Node):
     def apply_parameters_callback(self, parameters):
         if self.sim is None:
             return
+        plant = self.sim.config.plant
         self.sim.configure(self._config_from_parameters())
-        if any(p.name in ('mode', 'control_period') for p in parameters):
+        if self.sim.config.plant != plant:
+            self.description_publisher.publish(String(data=arm_urdf(self.sim.config.plant)))
+        if any(p.name in ('mode', 'control_period', 'markers_rate') for p in parameters):
             self.mode = self.get_parameter('mode').value
             self._state_publisher_for_mode()
             self._start_mode()
@@ -187,9 +206,15 @@ class SimNode(Node):
 
     # -- stepping ----------------------------------------------------------------------------
     def _start_mode(self):
-        if self.timer is not None:
-            self.destroy_timer(self.timer)
-            self.timer = None
+        for timer in (self.timer, self.markers_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self.timer = self.markers_timer = None
+        rate = self.get_parameter('markers_rate').value
+        if self.mode == 'realtime' and rate > 0.0:
+            # wall time, for a viewer; never in lockstep, where it would share the loop
+            self.markers_timer = self.create_timer(1.0 / rate, self.markers_callback,
+                                                   clock=self._steady)
         if self.mode == 'realtime':
             self._wall_start = time.monotonic() - self.sim.t
             period = max(self.sim.config.dt, MIN_TIMER_PERIOD)
@@ -233,6 +258,9 @@ class SimNode(Node):
                 self._report_divergence()
                 return
             self.publish_state()
+
+    def markers_callback(self):
+        self.markers_publisher.publish(arm_markers(self.sim.stamp_ns, self.sim.x))
 
     def resend_callback(self):
         """Lockstep: publish the state that waits for its command again once it is overdue,

@@ -71,6 +71,9 @@ def declare_sim_parameters(node):
         description='lockstep: publish the initial state at start (else wait for a reset)'))
     declare('publish_clock', False, ParameterDescriptor(
         description='Publish /clock with the simulated time', read_only=True))
+    declare('markers_rate', 30.0, ParameterDescriptor(
+        description='realtime: arm_markers (visualization_msgs/MarkerArray) per second of '
+        'wall time (0: none); lockstep publishes none', floating_point_range=_range(0.0, 1000.0)))
     declare('initial_state', list(scenario.initial_state), ParameterDescriptor(
         description='Initial [q, q̇] (rad, m, m, rad/s, m/s, m/s)'))
     _declare_disturbance(node, disturbance)
