@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim = cyl_arm_sim.sim_node:main',
+            'arm_view = cyl_arm_sim.arm_view_node:main',
         ],
     },
 )

@@ -1,5 +1,6 @@
-"""The arm as viewers see it: the URDF in the package's share, the drawn parts' poses, and
-the sim's `robot_description` (latched) and realtime `arm_markers` over DDS."""
+"""The arm as viewers see it: the URDF in the package's share, the drawn parts' poses, the
+sim's `robot_description` (latched) and realtime `arm_markers`, and `arm_view`'s markers of
+any joint_states, over DDS."""
 
 import math
 import os
@@ -16,6 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
@@ -136,6 +138,39 @@ def test_a_realtime_sim_latches_its_urdf_and_publishes_the_arm_s_markers(
         stamps = [m.markers[0].header.stamp.sec * 10**9 + m.markers[0].header.stamp.nanosec
                   for m in markers]
         assert stamps == sorted(stamps) and stamps[-1] > stamps[0]
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_arm_view_draws_the_newest_state_of_any_joint_states(processes, ros_context):
+    """A driver's JointState (other names, a gripper, another order) drawn by arm_view."""
+    namespace = '/arm_view_driver'
+    view = processes.start([os.path.join(get_package_prefix('cyl_arm_sim'), 'lib',
+                                         'cyl_arm_sim', 'arm_view'), '--ros-args',
+                            '-r', f'__ns:={namespace}',
+                            '-p', 'joints:=[base_yaw, lift, reach]'], stdin=subprocess.DEVNULL)
+    node = rclpy.create_node('driver', namespace=namespace, context=ros_context)
+    states = node.create_publisher(JointState, 'joint_states', 10)
+    markers = []
+    node.create_subscription(MarkerArray, 'arm_markers', markers.append, 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    q = (0.4, -0.3, 0.8)
+    state = JointState(name=['gripper', 'reach', 'base_yaw', 'lift'],
+                       position=[0.01, q[2], q[0], q[1]], velocity=[0.0] * 4)
+    state.header.stamp.sec = 1_766_300_000
+    try:
+        deadline = time.monotonic() + START_TIMEOUT
+        while not markers:
+            assert view.poll() is None, 'arm_view exited'
+            assert time.monotonic() < deadline, 'no arm_markers came from arm_view'
+            states.publish(state)  # again until drawn: the first may precede the match
+            executor.spin_once(timeout_sec=0.05)
+        tool = markers[-1].markers[3]
+        expected = {p.name: p for p in part_poses(q)}['tool'].centre
+        assert (tool.pose.position.x, tool.pose.position.y, tool.pose.position.z) == expected
+        assert tool.header.stamp.sec == 1_766_300_000
     finally:
         executor.shutdown()
         node.destroy_node()
