@@ -21,7 +21,7 @@ import time
 
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FIGURES = ('twin', 'throughput', 'ros', 'ga', 'e2e', 'pareto')
+FIGURES = ('twin', 'throughput', 'ros', 'ga', 'e2e', 'pareto', 'starvation')
 
 # Our own ROS domain (150..160, or CYL_ARM_BENCH_DOMAIN_ID), discovery on this host only: set
 # before any rclpy context exists; every child process inherits it.
@@ -34,6 +34,7 @@ import ga_figures  # noqa: E402
 import numba  # noqa: E402
 import pareto_figures  # noqa: E402
 import ros_figures  # noqa: E402
+import starvation  # noqa: E402
 import twin_figures  # noqa: E402
 
 
@@ -197,6 +198,9 @@ def main(argv=None):
         progress('6. deployment front against pymoo NSGA2')
         results['figures']['6_pareto_front'] = pareto_figures.measure(
             s['pareto_seeds'], s['pareto_generations'])
+    if 'starvation' in only:
+        progress('7. the realtime loop under 0-3 CPU hogs')
+        results['figures']['7_starvation'] = starvation.measure()
     results['machine']['load_average_at_end'] = os.getloadavg()
     results['wall_time_s'] = time.perf_counter() - started
     results['notes'] = notes
