@@ -1,7 +1,8 @@
 """The `smc` node's parameters for a real arm, against the real node over DDS: `joints` read
 by name from a JointState with other names, an extra joint and system-clock stamps; the
 reference's t = 0 at the first state; the watchdog's zero effort after `state_timeout`; the
-ranges `ros2 param describe` shows and rclpy enforces."""
+ranges `ros2 param describe` shows and rclpy enforces; `smc_managed`'s configure, which
+validates."""
 
 import math
 import os
@@ -9,6 +10,9 @@ import subprocess
 import time
 
 from ament_index_python.packages import get_package_prefix
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from lifecycle_msgs.srv import GetState
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
@@ -41,8 +45,8 @@ SYSTEM_CLOCK_NS = 1_766_300_000_000_000_000
 STATE_TIMEOUT = 0.3  # s
 
 
-def smc_command(namespace, *parameters):
-    args = [os.path.join(get_package_prefix('cyl_arm_smc'), 'lib', 'cyl_arm_smc', 'smc'),
+def smc_command(namespace, *parameters, executable='smc'):
+    args = [os.path.join(get_package_prefix('cyl_arm_smc'), 'lib', 'cyl_arm_smc', executable),
             '--ros-args', '-r', f'__ns:={namespace}']
     for parameter in parameters:
         args += ['-p', parameter]
@@ -200,3 +204,38 @@ def test_invalid_joints_exit_with_the_reason(processes):
     output, _ = process.communicate(timeout=START_TIMEOUT)
     assert process.returncode == 1, output
     assert 'smc: invalid parameters: joints needs 3 distinct joint names' in output, output
+
+
+def test_the_managed_smc_configures_only_with_valid_parameters(processes, ros_context):
+    """configure validates: refused with the reason logged (the node stays unconfigured),
+    then accepted once the parameter is set right."""
+    namespace = '/smc_test_managed'
+    smc = processes.start(smc_command(namespace, 'c2:=0.0', executable='smc_managed'),
+                          stdin=subprocess.DEVNULL)
+    arm = Arm(ros_context, namespace)
+    change = arm.node.create_client(ChangeState, 'smc/change_state')
+    get = arm.node.create_client(GetState, 'smc/get_state')
+    try:
+        arm.spin_until(lambda: change.service_is_ready() and get.service_is_ready()
+                       and arm.parameters.services_are_ready(), START_TIMEOUT,
+                       'the lifecycle and parameter services of smc_managed', smc)
+
+        def state():
+            return arm.call(get.call_async(GetState.Request()), smc).current_state.label
+
+        def configure():
+            return arm.call(change.call_async(ChangeState.Request(
+                transition=Transition(id=Transition.TRANSITION_CONFIGURE))), smc).success
+        assert state() == 'unconfigured'
+        assert configure() is False
+        assert state() == 'unconfigured'
+        arm.spin_until(lambda: any('configure failed: invalid parameters: c2 (b1, the ė '
+                                   'weight) must be > 0' in w for w in arm.warnings),
+                       REPLY_TIMEOUT, "the smc's reason for refusing configure", smc)
+        (result,) = arm.call(arm.parameters.set_parameters([Parameter('c2', value=1.0)]),
+                             smc).results
+        assert result.successful
+        assert configure() is True
+        assert state() == 'inactive'
+    finally:
+        arm.close()
