@@ -31,8 +31,8 @@ HOG = 'while True: pass'
 
 
 def gain_sources():
-    return (('deployment gains', ['--params-file', DEPLOYMENT_GAINS]),
-            ('conventional_smc', ['--preset', 'conventional_smc']))
+    return (('deployment', ['--params-file', DEPLOYMENT_GAINS]),
+            ('conventional', ['--preset', 'conventional_smc']))
 
 
 def realtime_check(source_args, output_dir):
@@ -53,7 +53,7 @@ def realtime_check(source_args, output_dir):
 
 
 def row(label, hogs, check):
-    name = f'starvation: {label}, {hogs} CPU hog(s), realtime ISE vs twin'
+    name = f'starvation {label}, {hogs} hogs: ISE vs twin'
     if check is None:
         return {'name': name, 'skipped': 'realtime_check did not finish', 'hogs': hogs}
     delay = check['delay_periods'].get('p99')
@@ -63,7 +63,7 @@ def row(label, hogs, check):
     if not check['bounded'] or check['ise'] is None or not check['twin_ise']:
         return {'name': name, 'skipped': f"not bounded ({check['reason'] or 'short'}); "
                 f'loop delay p99 {delay} periods', **facts}
-    return stats.figure(f'{name} (delay p99 {delay:g} periods)', 'ISE', [check['ise']],
+    return stats.figure(f'{name} (p99 delay {delay:g})', 'ISE', [check['ise']],
                         'twin ISE, 1khz_deploy (one period of delay)', [check['twin_ise']],
                         **facts)
 
