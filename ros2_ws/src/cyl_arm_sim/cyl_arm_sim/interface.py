@@ -45,6 +45,8 @@ SMC_REFERENCE = 'smc/reference'                # sensor_msgs/JointState, the smc
 SMC_TRACKING_ERROR = 'smc/tracking_error'
 SMC_SLIDING_SURFACE = 'smc/sliding_surface'
 SMC_STATUS = 'smc/status'                      # diagnostic_msgs/DiagnosticStatus (STATUS_QOS)
+ROBOT_DESCRIPTION = 'robot_description'        # std_msgs/String, the URDF (latched)
+ARM_MARKERS = 'arm_markers'                    # visualization_msgs/MarkerArray (realtime)
 SIM_NODE = 'sim'                               # node names (their parameter services)
 SMC_NODE = 'smc'
 
@@ -106,14 +108,26 @@ def loop_wired(counts):
 # How often a node looks at its match counts for those statuses.
 MATCH_CHECK_PERIOD = 0.25  # s
 
-# The command's layout label: `theta1,q2,q3@<stamp ns>`, the stamp of the state it answers
-# (ros2_control's effort controllers ignore the layout).
+# The command's layout label: `theta1,q2,q3@<stamp ns>`, the controller's joints and the
+# stamp of the state it answers (ros2_control's effort controllers ignore the layout).
 COMMAND_LABEL_PREFIX = ','.join(JOINT_NAMES) + '@'
+# The label of the zero command a controller sends when it stops commanding (stale state,
+# deactivation): it answers no state, so a lockstep sim does not step on it.
+STOP_LABEL_SUFFIX = '@stop'
 
 
-def command_label(stamp_ns):
+def command_label(stamp_ns, joints=JOINT_NAMES):
     """The layout label of the command that answers the state stamped `stamp_ns`."""
-    return f'{COMMAND_LABEL_PREFIX}{stamp_ns}'
+    return f"{','.join(joints)}@{stamp_ns}"
+
+
+def stop_label(joints=JOINT_NAMES):
+    """The layout label of a controller's zero command when it stops commanding."""
+    return ','.join(joints) + STOP_LABEL_SUFFIX
+
+
+def is_stop_label(label):
+    return bool(label) and label.endswith(STOP_LABEL_SUFFIX)
 
 
 # sim/episode_states: a lockstep episode's states in one message when the episode ends (done
@@ -177,6 +191,9 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SMC_COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # A reader of every status of an episode (the ROS episode, the realtime loop).
 STATUS_READER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# robot_description: as robot_state_publisher offers it (a viewer that joins late gets it).
+ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # sim/episode_states: the last episode reaches a reader that joins late.
 EPISODE_STATES_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
