@@ -26,7 +26,6 @@ from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.problems import RosProblem
 from cyl_arm_ga.problems import TwinProblem
-from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import deployment_warning
@@ -112,7 +111,7 @@ class OptimizationRun:
             self.elapsed_before = start.checkpoint['elapsed_s']
             self.verified = start.checkpoint.get('verified', [])
         else:
-            self.ga = GA(settings['ga'])
+            self.ga = GA(settings.ga)
             self.elapsed_before = 0.0
             self.verified = []
         self.bag = None
@@ -136,7 +135,7 @@ class OptimizationRun:
     # -- resources -------------------------------------------------------------------------
     def open(self):
         s = self.settings
-        if s['record'] != 'none':
+        if s.record != 'none':
             self._open_bag()
 
     def _open_bag(self):
@@ -152,9 +151,10 @@ class OptimizationRun:
             name = f'bag_resumed_{n}'
         self.bag = BagWriter(self.directory.file(name), flush_interval=1.0,
                              custom_data={'cyl_arm.scenario': self.scenario.name,
-                                          'cyl_arm.seed': str(self.settings['seed'])})
+                                          'cyl_arm.seed': str(self.settings.seed)})
 
     def _start_recorder(self):
+        from cyl_arm_ga.recording import WorkerTap  # rclpy: a run on the twin needs none
         self.recorder = WorkerTap(self.pool.node.context, self.bag, list(self.pool.runners),
                                   parameter_events=True)
         self.recorder.open(self.pool.executor.spin_once, self.logger)
@@ -183,11 +183,11 @@ class OptimizationRun:
         ga, s = self.ga, self.settings
         if self.pool is not None:
             self.pool.wait_ready()
-            if self.bag is not None and s['record'] == 'all':
+            if self.bag is not None and s.record == 'all':
                 self._start_recorder()
         search_started = time.monotonic()
-        self.out(f'cyl_arm optimizer: scenario {self.scenario.name}, law {s["law"]}, '
-                 f'evaluation {s["evaluation"]}, seed {s["seed"]}, run directory '
+        self.out(f'cyl_arm optimizer: scenario {self.scenario.name}, law {s.law}, '
+                 f'evaluation {s.evaluation}, seed {s.seed}, run directory '
                  f'{self.directory.given}')
         while not ga.done:
             best_before = ga.best_f
@@ -198,10 +198,10 @@ class OptimizationRun:
             row = dict(ga.history[-1], elapsed_s=elapsed, **self._divergence_columns(fitness))
             ga.history[-1] = row
             self.report(row)
-            if s['verify'] == 'improvements' and ga.best_f < best_before:
-                self.verify(ga.best_x, record=s['record'] == 'all')
+            if s.verify == 'improvements' and ga.best_f < best_before:
+                self.verify(ga.best_x, record=s.record == 'all')
             self.directory.write_checkpoint({
-                'settings': {k: s[k] for k in SETTINGS_OF_THE_RUN}, 'ga': ga.state_dict(),
+                'settings': {k: s.value(k) for k in SETTINGS_OF_THE_RUN}, 'ga': ga.state_dict(),
                 'elapsed_s': elapsed, 'verified': self.verified})
             self.directory.write_history(ga.history)
             self.divergences.write()
@@ -210,7 +210,7 @@ class OptimizationRun:
         self.timing = {'workers_ready_s': search_started - started,
                        'search_s': time.monotonic() - search_started}
         final = None
-        if s['verify'] != 'none' or s['record'] != 'none':
+        if s.verify != 'none' or s.record != 'none':
             verify_started = time.monotonic()
             final = self.verify(ga.best_x, record=True)
             self.timing['verification_s'] = time.monotonic() - verify_started
@@ -228,7 +228,7 @@ class OptimizationRun:
                 if episode.diverged:
                     self._note_divergence(index, 'twin', genes, episode)
             return evaluation.fitness
-        record = self.bag is not None and self.settings['record'] == 'all'
+        record = self.bag is not None and self.settings.record == 'all'
 
         def finished(index, spec, episode, namespace):
             if episode.diverged:
@@ -344,11 +344,11 @@ class OptimizationRun:
             'wall_time_s': wall,
             'scenario': self.scenario.name,
             'model': self.scenario.model,
-            'seed': s['seed'],
-            'evaluation': s['evaluation'],
-            'backend': s['evaluation'],
-            'law': s['law'],
-            'boundary_layer': s['boundary_layer'],
+            'seed': s.seed,
+            'evaluation': s.evaluation,
+            'backend': s.evaluation,
+            'law': s.law,
+            'boundary_layer': s.boundary_layer,
             'reference': sine_parameters(self.spec.reference),
             'ga_settings': {k: v for k, v in vars(ga.options).items()},
             'best_metrics': twin_episode(self.spec.with_genes(best.genes)).metrics,
@@ -358,14 +358,14 @@ class OptimizationRun:
             'worker_replacements': self.pool.replacements if self.pool else 0,
             'timing': self.timing,
         }
-        if s.get('command'):   # the optimizer node's command line (a study's run has none)
-            result['command'] = s['command']
+        if s.command:   # the optimizer node's command line (a study's run has none)
+            result['command'] = s.command
         self.directory.write_json('result.json', result)
         # The gains hold for the reference they were tuned on: one other than SPEC 2's goes
         # into the file, so that the smc it drives follows it.
         reference = None if self.spec.reference == PAPER_REFERENCE else self.spec.reference
         self.directory.write_best_gains(
-            best, '\n'.join([f'GA best gains, scenario {self.scenario.name}, seed {s["seed"]}: '
+            best, '\n'.join([f'GA best gains, scenario {self.scenario.name}, seed {s.seed}: '
                              f'ISE {ga.best_f:.10g} ({ga.stop_reason})',
                              *deployment_warning(self.scenario),
                              'ros2 run cyl_arm_smc smc --ros-args --params-file '

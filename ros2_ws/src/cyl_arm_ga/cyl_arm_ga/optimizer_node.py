@@ -9,9 +9,7 @@ the best gains are re-run over ROS and their metrics checked against the twin's 
 relative; a mismatch fails the run loudly.
 """
 
-from datetime import datetime
 import math
-import os
 import shlex
 import sys
 
@@ -32,8 +30,6 @@ from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
 from cyl_arm_ga.pareto import DEFAULT_POPULATION
-from cyl_arm_ga.pareto import DEFAULT_SCENARIO
-from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto_run import pareto_summary
 from cyl_arm_ga.pareto_run import ParetoRun
 from cyl_arm_ga.problems import RosProblem
@@ -45,24 +41,12 @@ from cyl_arm_ga.run_directory import RunDirectoryError
 from cyl_arm_ga.run_start import DEFAULT_REFERENCE
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import summary
+from cyl_arm_ga.settings import SettingsError
+from cyl_arm_ga.settings import TuningSettings
 from cyl_arm_ga.stop_signals import Stop
 from cyl_arm_ga.stop_signals import StopSignals
-from cyl_arm_sim.model import MODELS
-from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_sim.spin import make_executor
 from cyl_arm_smc.laws import GENE_NAMES
-from cyl_arm_smc.reference import sine_parameters
-from cyl_arm_smc.reference import sines_of_parameters
-
-
-EVALUATIONS = ('twin', 'ros')
-VERIFY = ('none', 'final', 'improvements')
-RECORD = ('none', 'best', 'all')
-OBJECTIVES = ('ise', 'pareto')
-
-
-class SettingsError(ValueError):
-    """A parameter value the optimizer cannot run with."""
 
 
 def _typed_parameters(d):
@@ -145,19 +129,21 @@ class OptimizerNode(Node):
             'hypervolume': self.create_publisher(Float64, '~/hypervolume', 10),
         }
 
-    def settings(self):
-        """The parameters as a validated dict (raises SettingsError naming the parameter)."""
-        s = {}
+    def settings(self, command=''):
+        """The parameters as TuningSettings (raises SettingsError naming the parameter)."""
+        values, reference = {}, {}
         for name in self._parameters:
             if name == 'use_sim_time' or name.startswith('start_type'):
                 continue
             try:
-                s[name] = self.get_parameter(name).value
+                value = self.get_parameter(name).value
             except ParameterUninitializedException:  # `:=[]` has no type, so no value
                 if name != 'worker_namespaces':
                     raise SettingsError(f'parameter {name}: no value given') from None
-                s[name] = ['']  # an empty list: the default namespaces
-        return validate_settings(s, self.get_namespace())
+                value = ['']  # an empty list: the default namespaces
+            (reference if name.startswith('reference.') else values)[name] = value
+        return TuningSettings(**values, reference=reference, namespace=self.get_namespace(),
+                              command=command)
 
     def publish_progress(self, row):
         for key in ('generation', 'evaluations'):
@@ -194,139 +180,33 @@ class NodeSink:
         return publisher.topic_name
 
 
-def default_settings():
-    """Every parameter of the optimizer at its default, as OptimizerNode.settings() gives
-    them before validation: for a run built without a node (validate_settings)."""
-    settings = {name: default for name, default, _ in _typed_parameters(GAOptions())}
-    settings.update(population_size=None, max_generations=None, chattering_limit=None)
-    return settings
-
-
-def validate_settings(s, namespace='/'):
-    def need(ok, name, message):
-        if not ok:
-            raise SettingsError(f'parameter {name}: {message}, got {s[name]!r}')
-    need(s['objective'] in OBJECTIVES, 'objective',
-         "one of 'ise' (the paper's) or 'pareto' (tuning for deployment)")
-    pareto = s['objective'] == 'pareto'
-    defaults = GAOptions()
-    if not s['scenario']:
-        s['scenario'] = DEFAULT_SCENARIO if pareto else 'paper'
-    for name, default, low in (
-            ('population_size', DEFAULT_POPULATION if pareto else defaults.population_size, 2),
-            ('max_generations', DEFAULT_GENERATIONS if pareto else defaults.max_generations, 0)):
-        if s[name] is None:
-            s[name] = default
-        need(isinstance(s[name], int) and not isinstance(s[name], bool) and s[name] >= low,
-             name, f'an integer >= {low}')
-    need(s['plants'] >= 1, 'plants', 'an integer >= 1 (plants in the tuning set)')
-    need(s['plant_seed'] >= 0, 'plant_seed', 'an integer >= 0')
-    limit = s['chattering_limit']
-    need(limit is None or (isinstance(limit, (int, float)) and not isinstance(limit, bool)
-                           and not math.isnan(limit) and limit >= 0), 'chattering_limit',
-         "a number >= 0 (unset: the fuzzy_smc preset's mean chattering)")
-    scenarios = load_scenarios()
-    need(s['scenario'] in scenarios, 'scenario', f'one of {", ".join(sorted(scenarios))}')
-    need(s['model'] in ('', *MODELS), 'model', f"'' (the scenario's) or one of {MODELS}")
-    need(s['law'] in ('smc', 'fuzzy_smc'), 'law', "'smc' or 'fuzzy_smc'")
-    need(math.isfinite(s['boundary_layer']) and s['boundary_layer'] >= 0, 'boundary_layer',
-         'finite and >= 0')
-    need(s['evaluation'] in EVALUATIONS, 'evaluation', f'one of {EVALUATIONS}')
-    need(s['verify'] in VERIFY, 'verify', f'one of {VERIFY}')
-    need(s['record'] in RECORD, 'record', f'one of {RECORD}')
-    need(s['workers'] >= 1, 'workers', '>= 1')
-    need(s['seed'] >= 0, 'seed', '>= 0')
-    need(s['max_evaluations'] >= 0, 'max_evaluations', '>= 0 (0: no cap)')
-    need(s['stall_timeout'] > 0 and math.isfinite(s['stall_timeout']), 'stall_timeout', '> 0')
-    for name in ('crossover_fraction', 'fitness_limit', 'function_tolerance'):
-        need(math.isfinite(s[name]), name, 'finite')
-    try:  # validated, and as plain lists (a node gives arrays)
-        s.update(sine_parameters(sines_of_parameters(s)))
-    except ValueError as error:
-        raise SettingsError(f'parameter {error}') from None
-    _worker_namespaces(s, namespace, need)
-    if not s['output_dir']:
-        s['output_dir'] = os.path.join('runs', datetime.now().strftime('%Y-%m-%d_%H-%M-%S'))
-    if pareto:
-        return _pareto_settings(s, need)
-    try:
-        s['ga'] = GAOptions(
-            population_size=s['population_size'], max_generations=s['max_generations'],
-            crossover_fraction=s['crossover_fraction'],
-            elite_count=None if s['elite_count'] < 0 else s['elite_count'],
-            fitness_limit=s['fitness_limit'], stall_generations=s['stall_generations'],
-            function_tolerance=s['function_tolerance'], max_evaluations=s['max_evaluations'],
-            seed=s['seed'])
-    except ValueError as error:
-        raise SettingsError(f'GA settings: {error}') from None
-    return s
-
-
-def _worker_namespaces(s, namespace, need):
-    """worker_namespaces made absolute ('' or none given: <namespace>/w1 … /wN); attached
-    workers count as many as their namespaces."""
-    namespaces = [ns for ns in s['worker_namespaces'] if ns]
-    if not namespaces:
-        # Under the optimizer's own namespace: `-r __ns:=/run_a` keeps two runs apart.
-        base = namespace.rstrip('/')
-        namespaces = [f'{base}/w{i + 1}' for i in range(s['workers'])]
-    need(all(ns.startswith('/') for ns in namespaces), 'worker_namespaces',
-         'absolute namespaces like /w1')
-    s['worker_namespaces'] = namespaces
-    s['workers'] = len(namespaces) if not s['spawn_workers'] else s['workers']
-
-
-def _pareto_settings(s, need):
-    """objective pareto: the plant set is evaluated on the twin, φ is a gene of `smc`."""
-    need(s['evaluation'] == 'twin', 'evaluation',
-         "'twin' for objective pareto (plant sets are evaluated in process)")
-    need(s['law'] == 'smc', 'law', "'smc' for objective pareto (its boundary layer is a gene)")
-    need(s['boundary_layer'] == 0.0, 'boundary_layer',
-         'unset for objective pareto (the boundary layer is the tenth gene)')
-    for name, default in DEFAULT_REFERENCE.items():
-        need(s[name] == default, name, "unset for objective pareto (its plant sets follow "
-             "SPEC 2's reference; objective ise takes another)")
-    try:
-        s['pareto'] = ParetoSettings(
-            scenario=s['scenario'], plants=s['plants'], plant_seed=s['plant_seed'],
-            chattering_limit=None if s['chattering_limit'] is None
-            else float(s['chattering_limit']),
-            population_size=s['population_size'], max_generations=s['max_generations'],
-            max_evaluations=s['max_evaluations'], seed=s['seed'])
-    except ValueError as error:
-        raise SettingsError(str(error)) from None
-    return s
-
-
 def make_run(node, executor, settings, out):
     """The run of the objective asked for, or, to resume, of the checkpoint's objective;
     for objective ise the node builds its problem (on the twin or over ROS) and, when the
     run needs them, its workers."""
-    objective = settings['objective']
-    if settings['resume']:
+    objective = settings.objective
+    if settings.resume:
         try:
-            checkpoint = RunDirectory(settings['output_dir']).read_checkpoint()
+            checkpoint = RunDirectory(settings.output_dir).read_checkpoint()
             objective = checkpoint.get('objective', 'ise')
         except (OSError, ValueError):
             pass   # RunDirectory.prepare says what is wrong with the directory
     if objective == 'pareto':
-        settings.setdefault('pareto', ParetoSettings())
-
         def workers(scenario, namespaces, log_dir):
-            return WorkerPool(node, executor, scenario, namespaces, settings['spawn_workers'],
-                              log_dir=log_dir, stall_timeout=settings['stall_timeout'],
-                              composed=settings['compose_workers'])
+            return WorkerPool(node, executor, scenario, namespaces, settings.spawn_workers,
+                              log_dir=log_dir, stall_timeout=settings.stall_timeout,
+                              composed=settings.compose_workers)
         return ParetoRun(settings, out, sink=NodeSink(node), logger=node.get_logger(),
                          workers=workers)
     start = start_run(settings, node.get_logger())
     s = start.settings
     pool = None
     if start.needs_ros:
-        pool = WorkerPool(node, executor, start.scenario, s['worker_namespaces'],
-                          s['spawn_workers'], log_dir=start.directory.path,
-                          stall_timeout=s['stall_timeout'], composed=s['compose_workers'])
+        pool = WorkerPool(node, executor, start.scenario, s.worker_namespaces,
+                          s.spawn_workers, log_dir=start.directory.path,
+                          stall_timeout=s.stall_timeout, composed=s.compose_workers)
     try:
-        problem = RosProblem(start.spec, pool) if s['evaluation'] == 'ros' else \
+        problem = RosProblem(start.spec, pool) if s.evaluation == 'ros' else \
             TwinProblem(start.spec)
         return OptimizationRun(problem, start, out, sink=NodeSink(node),
                                logger=node.get_logger(), pool=pool)
@@ -358,8 +238,7 @@ def main(args=None):
     code = 0
     try:
         node = OptimizerNode()
-        settings = node.settings()
-        settings['command'] = command_line(sys.argv if args is None else args)
+        settings = node.settings(command_line(sys.argv if args is None else args))
         executor = signals.guarded(make_executor(node.context))
         executor.add_node(node)
         run = make_run(node, executor, settings, out=lambda text: print(text, flush=True))

@@ -46,6 +46,20 @@ def _is_int(v, low):
     return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
 
 
+def check_plant_set(plants, plant_seed, chattering_limit):
+    """The tuning plant set and its chattering limit; ValueError names the parameter."""
+    for name, value, ok, message in (
+            ('plants', plants, _is_int(plants, 1), 'an integer >= 1 (plants in the tuning set)'),
+            ('plant_seed', plant_seed, _is_int(plant_seed, 0), 'an integer >= 0'),
+            ('chattering_limit', chattering_limit, chattering_limit is None or (
+                isinstance(chattering_limit, (int, float, np.floating))
+                and not isinstance(chattering_limit, bool) and not math.isnan(chattering_limit)
+                and chattering_limit >= 0.0),
+             "a number >= 0 (unset: the fuzzy_smc preset's mean chattering)")):
+        if not ok:
+            raise ValueError(f'parameter {name}: {message}, got {value!r}')
+
+
 @dataclass(frozen=True)
 class ParetoSettings:
     """What a deployment tuning depends on; ValueError names the parameter at fault."""
@@ -60,16 +74,9 @@ class ParetoSettings:
     seed: int = 0
 
     def __post_init__(self):
-        def need(ok, name, message):
-            if not ok:
-                raise ValueError(f'parameter {name}: {message}, got {getattr(self, name)!r}')
-        need(_is_int(self.plants, 1), 'plants', 'an integer >= 1 (plants in the tuning set)')
-        need(_is_int(self.plant_seed, 0), 'plant_seed', 'an integer >= 0')
-        limit = self.chattering_limit
-        need(limit is None or (isinstance(limit, (int, float)) and not math.isnan(limit)
-                               and limit >= 0.0),
-             'chattering_limit', 'a number >= 0 (not NaN; unset: the fuzzy_smc preset\'s)')
-        need(_is_int(self.seed, 0), 'seed', 'an integer >= 0')
+        check_plant_set(self.plants, self.plant_seed, self.chattering_limit)
+        if not _is_int(self.seed, 0):
+            raise ValueError(f'parameter seed: an integer >= 0, got {self.seed!r}')
         self.options()  # population, generations, evaluations
 
     def options(self):

@@ -26,6 +26,7 @@ from cyl_arm_ga.optimization import SilentSink
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import OBJECTIVES
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
+from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
 from cyl_arm_ga.run_directory import RunDirectory
@@ -52,9 +53,9 @@ class ParetoRun:
     objective = 'pareto'
 
     def __init__(self, settings, out=print, sink=None, logger=None, workers=None):
-        """settings: the node's validated settings, with settings['pareto'] a ParetoSettings;
+        """settings: TuningSettings (its `pareto`, or the checkpoint's to resume);
         workers(scenario, namespaces, log_dir) starts the verification's WorkerPool (the
-        node's; needed when settings['verify'] is not 'none')."""
+        node's; needed when settings.verify is not 'none')."""
         self.logger = logger if logger is not None else PrintLogger()
         self.workers = workers
         self.sink = sink if sink is not None else SilentSink()
@@ -62,10 +63,11 @@ class ParetoRun:
         self.pool = None
         self.verification = None
         self.out = out
-        self.directory = RunDirectory(settings['output_dir'])
-        self.directory.prepare(settings['resume'])
-        pareto, state, self.elapsed_before = settings['pareto'], None, 0.0
-        if settings['resume']:
+        self.directory = RunDirectory(settings.output_dir)
+        self.directory.prepare(settings.resume)
+        # resuming a pareto run started as another objective: the checkpoint's settings
+        pareto, state, self.elapsed_before = settings.pareto or ParetoSettings(), None, 0.0
+        if settings.resume:
             checkpoint = self.directory.read_checkpoint()
             stored = checkpoint['settings']
             changed = [k for k in RUN_SETTINGS if stored.get(k) != getattr(pareto, k)]
@@ -85,11 +87,11 @@ class ParetoRun:
     def open(self):
         """Start the verification worker (the plant set itself is evaluated on the twin)."""
         s = self.settings
-        if s['verify'] != 'none':
+        if s.verify != 'none':
             if self.workers is None:
                 raise ValueError('verify over ROS needs the workers of a node')
             self.pool = self.workers(self.tuning.problem.scenario,
-                                     s['worker_namespaces'][:1], self.directory.path)
+                                     s.worker_namespaces[:1], self.directory.path)
 
     def close(self):
         pool, self.pool = self.pool, None
@@ -209,8 +211,8 @@ class ParetoRun:
             self.verification = self.verify(result.chosen_config)
             timing['verification_s'] = time.monotonic() - verify_started
         summary = result_summary(result, p, wall)
-        if self.settings.get('command'):   # the optimizer node's command line
-            summary['command'] = self.settings['command']
+        if self.settings.command:   # the optimizer node's command line
+            summary['command'] = self.settings.command
         summary['timing'] = timing
         summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)

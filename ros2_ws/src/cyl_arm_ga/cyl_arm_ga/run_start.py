@@ -27,10 +27,10 @@ def run_spec(scenario, settings):
     """The EpisodeSpec of a run's episodes (its gains are each individual's): the scenario,
     the law and boundary layer of the settings, the scenario's torque limit, the settings'
     reference (reference.*), the scenario's plant and nominal model."""
-    template = ControllerConfig(genes=(1.0,) * 9, law=settings['law'],
-                                boundary_layer=settings['boundary_layer'],
+    template = ControllerConfig(genes=(1.0,) * 9, law=settings.law,
+                                boundary_layer=settings.boundary_layer,
                                 torque_limit=scenario.torque_limit)
-    return EpisodeSpec(scenario, template, reference=sines_of_parameters(settings))
+    return EpisodeSpec(scenario, template, reference=sines_of_parameters(settings.reference))
 
 
 @dataclass
@@ -39,12 +39,12 @@ class RunStart:
     keeps its own SETTINGS_OF_THE_RUN) and the checkpoint it resumes (None: a new run)."""
 
     directory: RunDirectory
-    settings: dict
+    settings: object   # TuningSettings
     checkpoint: dict | None
 
     @property
     def scenario(self):
-        return get_scenario(self.settings['scenario']).with_model(self.settings['model'])
+        return get_scenario(self.settings.scenario).with_model(self.settings.model)
 
     @property
     def spec(self):
@@ -54,27 +54,28 @@ class RunStart:
     def needs_ros(self):
         """Whether the run needs workers: evaluation, verification or recording over ROS."""
         s = self.settings
-        return s['evaluation'] == 'ros' or s['verify'] != 'none' or s['record'] != 'none'
+        return s.evaluation == 'ros' or s.verify != 'none' or s.record != 'none'
 
 
 def start_run(settings, logger):
     """The RunStart of validated settings: the directory prepared, and to resume, the
     checkpoint read and the run's own settings kept (with a warning naming those given
     otherwise)."""
-    directory = RunDirectory(settings['output_dir'])
-    directory.prepare(settings['resume'])
-    if not settings['resume']:
+    directory = RunDirectory(settings.output_dir)
+    directory.prepare(settings.resume)
+    if not settings.resume:
         return RunStart(directory, settings, None)
     checkpoint = directory.read_checkpoint()
     stored = checkpoint['settings']
     stored.setdefault('model', '')  # a checkpoint from before the model setting
     for name, default in DEFAULT_REFERENCE.items():  # ... or before the reference settings
         stored.setdefault(name, default)
-    changed = [k for k in SETTINGS_OF_THE_RUN if stored.get(k) != settings.get(k)]
+    changed = [k for k in SETTINGS_OF_THE_RUN if stored.get(k) != settings.value(k)]
     if changed:
         logger.warning(f'resume: keeping the run\'s own {", ".join(changed)} from its '
                        'checkpoint')
-    return RunStart(directory, dict(settings, **{k: stored[k] for k in SETTINGS_OF_THE_RUN}),
-                    checkpoint)
+    # objective ise: the checkpoint's, whichever objective the run is resumed with
+    own = {'objective': 'ise', **{k: stored[k] for k in SETTINGS_OF_THE_RUN}}
+    return RunStart(directory, settings.with_values(own), checkpoint)
 
 

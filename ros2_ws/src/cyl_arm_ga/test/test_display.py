@@ -8,18 +8,15 @@ import re
 from cyl_arm_ga.divergences import diverged_cell
 from cyl_arm_ga.divergences import worst_reason
 from cyl_arm_ga.optimization import OptimizationRun
-from cyl_arm_ga.optimizer_node import default_settings
-from cyl_arm_ga.optimizer_node import validate_settings
-from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto_run import ParetoRun
+from cyl_arm_ga.settings import TuningSettings
 
 
 ROW = re.compile(r'^ +(\d+) +\d+ .*?(\d+)(?: (state bound|singular M))?$')
 
 
 def settings(output_dir, **values):
-    return validate_settings({**default_settings(), 'output_dir': str(output_dir),
-                              'verify': 'none', 'record': 'none', **values})
+    return TuningSettings(output_dir=str(output_dir), verify='none', record='none', **values)
 
 
 def run_lines(run):
@@ -83,9 +80,8 @@ def test_diverged_individuals_of_objective_ise_are_counted_in_their_generations_
 
 def test_gain_sets_of_objective_pareto_that_diverge_on_a_plant_are_counted_too(tmp_path):
     # 1khz has no actuator limits: seed 3's first generations hold gain sets that diverge
-    values = settings(tmp_path / 'pareto', objective='pareto', scenario='1khz')
-    values['pareto'] = ParetoSettings(scenario='1khz', plants=2, population_size=12,
-                                      max_generations=2, seed=3)
+    values = settings(tmp_path / 'pareto', objective='pareto', scenario='1khz', plants=2,
+                      population_size=12, max_generations=2, seed=3)
     shown = table(run_lines(ParetoRun(values)))
     assert sorted(shown) == [0, 1, 2]
     diverged = rows_of(tmp_path / 'pareto' / 'diverged.csv')

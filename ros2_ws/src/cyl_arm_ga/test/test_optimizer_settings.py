@@ -1,6 +1,6 @@
 """The optimizer's settings without a node: a study that runs the GA (studies/comparison.py)
-takes them from default_settings() + validate_settings(), and must get exactly what the
-optimizer node's parameters give; the reference a run tunes for (reference.*)."""
+builds TuningSettings directly, and must get exactly what the optimizer node's parameters
+give; the reference a run tunes for (reference.*)."""
 
 import json
 import math
@@ -10,11 +10,10 @@ from rclpy.parameter import Parameter
 
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.optimization import OptimizationRun
-from cyl_arm_ga.optimizer_node import default_settings
 from cyl_arm_ga.optimizer_node import OptimizerNode
-from cyl_arm_ga.optimizer_node import SettingsError
-from cyl_arm_ga.optimizer_node import validate_settings
 from cyl_arm_ga.run_start import run_spec
+from cyl_arm_ga.settings import SettingsError
+from cyl_arm_ga.settings import TuningSettings
 from cyl_arm_ga.twin import twin_episode
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import config_from_parameters
@@ -42,23 +41,21 @@ def test_default_settings_validate_to_the_nodes_settings(ros_context, tmp_path):
                     'evaluation': 'twin', 'verify': 'none', 'record': 'none',
                     'population_size': 10, 'max_generations': 15},
                    {'output_dir': str(tmp_path / 'c'), 'objective': 'pareto'}):
-        assert validate_settings({**default_settings(), **values}) == \
-            node_settings(ros_context, values), values
+        assert TuningSettings(**values) == node_settings(ros_context, values), values
 
 
 def twin_settings(output_dir, **values):
-    return validate_settings({**default_settings(), 'output_dir': str(output_dir),
-                              'scenario': '1khz_quick', 'evaluation': 'twin', 'verify': 'none',
-                              'record': 'none', 'population_size': 6, 'max_generations': 2,
-                              'seed': 5, **values})
+    values = {'scenario': '1khz_quick', 'evaluation': 'twin', 'verify': 'none',
+              'record': 'none', 'population_size': 6, 'max_generations': 2, 'seed': 5, **values}
+    return TuningSettings(output_dir=str(output_dir)).with_values(values)
 
 
 def test_the_reference_parameters_reach_the_node_as_plain_lists(ros_context, tmp_path):
     amplitude = [0.5, 0.25, 0.125]
     settings = node_settings(ros_context, {'output_dir': str(tmp_path),
                                            'reference.amplitude': amplitude})
-    assert settings['reference.amplitude'] == amplitude
-    assert settings['reference.frequency'] == [1.0, 1.0, 1.0]
+    assert settings.reference['reference.amplitude'] == amplitude
+    assert settings.reference['reference.frequency'] == [1.0, 1.0, 1.0]
     assert run_spec(get_scenario('paper'), settings).reference == (
         Sine(amplitude=0.5), Sine(amplitude=0.25), Sine(amplitude=0.125))
 
@@ -73,7 +70,7 @@ def test_the_reference_parameters_reach_the_node_as_plain_lists(ros_context, tmp
 ])
 def test_a_bad_reference_is_refused_naming_the_parameter(tmp_path, values, message):
     with pytest.raises(SettingsError) as refused:
-        validate_settings({**default_settings(), 'output_dir': str(tmp_path), **values})
+        TuningSettings(output_dir=str(tmp_path)).with_values(values)
     assert str(refused.value).startswith(message), str(refused.value)
 
 

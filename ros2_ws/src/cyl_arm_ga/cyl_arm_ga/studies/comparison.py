@@ -21,6 +21,7 @@ from cyl_arm_ga.optimization import genes_dict
 from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
+from cyl_arm_ga.settings import TuningSettings
 from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_ga.studies.comparison_bag import EPISODE_TOPIC
 from cyl_arm_ga.studies.comparison_bag import GA_TOPIC
@@ -55,12 +56,9 @@ def base_scenario(name, scenarios=None):
 def run_ga(node, executor, scenario, directory, seed, quick, out=print):
     """A fresh GA run on the twin with the optimizer's settings (its defaults and checks;
     no node and no ROS: `node` lends its logger); returns (result, history)."""
-    from cyl_arm_ga.optimizer_node import default_settings
-    from cyl_arm_ga.optimizer_node import validate_settings
-    values = {'scenario': scenario, 'output_dir': directory, 'seed': seed,
-              'evaluation': 'twin', 'verify': 'none', 'record': 'none',
-              **(QUICK_GA if quick else {})}
-    settings = validate_settings({**default_settings(), **values}, node.get_namespace())
+    settings = TuningSettings(scenario=scenario, output_dir=directory, seed=seed,
+                              evaluation='twin', verify='none', record='none',
+                              namespace=node.get_namespace(), **(QUICK_GA if quick else {}))
     run = OptimizationRun.on_twin(settings, out=out, logger=node.get_logger())
     try:
         run.open()
