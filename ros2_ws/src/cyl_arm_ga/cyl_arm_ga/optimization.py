@@ -334,9 +334,15 @@ class OptimizationRun:
         best = self.config_of(ga.best_x)
         table2 = load_preset('table2')
         table2_episode = twin_episode(self.spec.with_genes(table2.genes))
+        best_episode = twin_episode(self.spec.with_genes(best.genes))
+        best_point = {'genes': genes_dict(best.genes), 'ise': ga.best_f}
         result = {
+            'objective': self.objective,
+            'success': not best_episode.diverged,
             'best_fitness': ga.best_f,
             'best_genes': genes_dict(best.genes),
+            'chosen': best_point,
+            'front': [best_point],   # the GA's front: its best point
             'generations': ga.generation,
             'evaluations': ga.evaluations,
             'stop_reason': ga.stop_reason,
@@ -351,7 +357,7 @@ class OptimizationRun:
             'boundary_layer': s.boundary_layer,
             'reference': sine_parameters(self.spec.reference),
             'ga_settings': {k: v for k, v in vars(ga.options).items()},
-            'best_metrics': twin_episode(self.spec.with_genes(best.genes)).metrics,
+            'best_metrics': best_episode.metrics,
             'table2': {'genes': genes_dict(table2.genes), 'fitness': table2_episode.fitness,
                        'diverged': table2_episode.diverged},
             'verification': self.verified,

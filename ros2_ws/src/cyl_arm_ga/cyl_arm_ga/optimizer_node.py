@@ -26,25 +26,20 @@ from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
 from cyl_arm_ga.pareto import DEFAULT_POPULATION
 from cyl_arm_ga.pareto_run import pareto_summary
-from cyl_arm_ga.pareto_run import ParetoRun
-from cyl_arm_ga.problems import RosProblem
-from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.ros_evaluation import NoWorkers
 from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_directory import RunDirectoryError
 from cyl_arm_ga.run_start import DEFAULT_REFERENCE
-from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import summary
 from cyl_arm_ga.settings import SettingsError
 from cyl_arm_ga.settings import TuningSettings
 from cyl_arm_ga.stop_signals import Stop
 from cyl_arm_ga.stop_signals import StopSignals
+from cyl_arm_ga.tuning import Tuning
 from cyl_arm_sim.spin import make_executor
 from cyl_arm_smc.laws import GENE_NAMES
 
@@ -180,40 +175,13 @@ class NodeSink:
         return publisher.topic_name
 
 
-def make_run(node, executor, settings, out):
-    """The run of the objective asked for, or, to resume, of the checkpoint's objective;
-    for objective ise the node builds its problem (on the twin or over ROS) and, when the
-    run needs them, its workers."""
-    objective = settings.objective
-    if settings.resume:
-        try:
-            checkpoint = RunDirectory(settings.output_dir).read_checkpoint()
-            objective = checkpoint.get('objective', 'ise')
-        except (OSError, ValueError):
-            pass   # RunDirectory.prepare says what is wrong with the directory
-    if objective == 'pareto':
-        def workers(scenario, namespaces, log_dir):
-            return WorkerPool(node, executor, scenario, namespaces, settings.spawn_workers,
-                              log_dir=log_dir, stall_timeout=settings.stall_timeout,
-                              composed=settings.compose_workers)
-        return ParetoRun(settings, out, sink=NodeSink(node), logger=node.get_logger(),
-                         workers=workers)
-    start = start_run(settings, node.get_logger())
-    s = start.settings
-    pool = None
-    if start.needs_ros:
-        pool = WorkerPool(node, executor, start.scenario, s.worker_namespaces,
-                          s.spawn_workers, log_dir=start.directory.path,
-                          stall_timeout=s.stall_timeout, composed=s.compose_workers)
-    try:
-        problem = RosProblem(start.spec, pool) if s.evaluation == 'ros' else \
-            TwinProblem(start.spec)
-        return OptimizationRun(problem, start, out, sink=NodeSink(node),
-                               logger=node.get_logger(), pool=pool)
-    except BaseException:
-        if pool is not None:
-            pool.close()
-        raise
+def worker_pools(node, executor, settings):
+    """The node's WorkerPool of a run's workers (tuning.Tuning's `workers`)."""
+    def workers(scenario, namespaces, log_dir):
+        return WorkerPool(node, executor, scenario, namespaces, settings.spawn_workers,
+                          log_dir=log_dir, stall_timeout=settings.stall_timeout,
+                          composed=settings.compose_workers)
+    return workers
 
 
 def command_line(argv):
@@ -241,11 +209,11 @@ def main(args=None):
         settings = node.settings(command_line(sys.argv if args is None else args))
         executor = signals.guarded(make_executor(node.context))
         executor.add_node(node)
-        run = make_run(node, executor, settings, out=lambda text: print(text, flush=True))
-        run.open()
-        result = run.run()
+        run = Tuning(settings, out=lambda text: print(text, flush=True), sink=NodeSink(node),
+                     logger=node.get_logger(), workers=worker_pools(node, executor, settings))
+        result = run()
         closing = pareto_summary if run.objective == 'pareto' else summary
-        print(closing(result, run.directory.given), flush=True)
+        print(closing(result.record, run.directory.given), flush=True)
     except (SettingsError, RunDirectoryError) as error:
         print(f'optimizer: {error}', file=sys.stderr)
         code = 2

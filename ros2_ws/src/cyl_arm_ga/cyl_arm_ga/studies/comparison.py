@@ -4,7 +4,7 @@ For each scenario a worker (`sim` + `smc` child processes) is spawned, a WorkerT
 its topics into the bag, and the controllers' episodes run one after the other with the
 smc's diagnostics on; each episode gets a `/compare/episode` marker (comparison_bag) and is
 checked against the same episode on the twin. The GA-SMC gains are a run's best_gains.yaml
-or come from fresh GA runs on the twin (the optimizer's own OptimizationRun), one per
+or come from fresh GA runs on the twin (cyl_arm_ga.tune, as the optimizer's), one per
 undisturbed base scenario (`paper` for `paper` and `paper_disturbed`).
 """
 
@@ -18,7 +18,6 @@ from std_msgs.msg import String
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.optimization import genes_dict
-from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.settings import TuningSettings
@@ -27,6 +26,7 @@ from cyl_arm_ga.studies.comparison_bag import EPISODE_TOPIC
 from cyl_arm_ga.studies.comparison_bag import GA_TOPIC
 from cyl_arm_ga.studies.comparison_bag import RUN_TOPIC
 from cyl_arm_ga.studies.comparison_bag import scenario_record
+from cyl_arm_ga.tuning import tune
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.presets import load_preset
@@ -59,14 +59,8 @@ def run_ga(node, executor, scenario, directory, seed, quick, out=print):
     settings = TuningSettings(scenario=scenario, output_dir=directory, seed=seed,
                               evaluation='twin', verify='none', record='none',
                               namespace=node.get_namespace(), **(QUICK_GA if quick else {}))
-    run = OptimizationRun.on_twin(settings, out=out, logger=node.get_logger())
-    try:
-        run.open()
-        result = run.run()
-        history = [dict(row) for row in run.ga.history]
-    finally:
-        run.close()
-    return result, history
+    result = tune(settings, out=out, logger=node.get_logger())
+    return result.record, [dict(row) for row in result.history]
 
 
 class ComparisonRun:
