@@ -15,27 +15,31 @@ It prints the front, the chosen point and the presets on the same plants.
 """
 
 import sys
+import tempfile
 
-from cyl_arm_ga.pareto import ParetoSettings
-from cyl_arm_ga.pareto import tune_for_deployment
+from cyl_arm_ga import tune
+from cyl_arm_ga import TuningSettings
 from cyl_arm_smc.presets import write_parameter_file
 
 
-def progress(tuning):
-    row = tuning.moga.history[-1]
+def progress(row):
     print(f'generation {row["generation"]:2d}: {row["evaluations"]:4d} gain sets, front of '
           f'{row["front_size"]}, {row["feasible"]} bounded on every plant')
 
 
 def main(gains_file=None):
-    settings = ParetoSettings(plants=3, population_size=12, max_generations=6, seed=0)
-    result = tune_for_deployment(settings, callback=progress)
+    with tempfile.TemporaryDirectory() as run_directory:   # the run's files, then gone
+        settings = TuningSettings(objective='pareto', plants=3, population_size=12,
+                                  max_generations=6, seed=0, verify='none',
+                                  output_dir=run_directory)
+        result = tune(settings, progress=progress)
     print(result.message)
-    print(f'front ({len(result.front_f)} points), mean ISE and mean chattering over '
+    print(f'front ({len(result.front)} points), mean ISE and mean chattering over '
           f'{settings.plants} plants of seed {settings.plant_seed}:')
-    for k, (ise, chattering) in enumerate(result.front_f):
-        print(f'  {ise:10.4g} {chattering:12.4g}{"   <- chosen" if k == result.chosen else ""}')
-    for name, values in result.presets.items():
+    for k, point in enumerate(result.front):
+        print(f'  {point["mean_ise"]:10.4g} {point["mean_chattering"]:12.4g}'
+              f'{"   <- chosen" if k == result.chosen else ""}')
+    for name, values in result.record['presets'].items():
         print(f'  {name:18} mean ISE {values["mean_ise"]:.4g}, mean chattering '
               f'{values["mean_chattering"]:.4g}')
     config = result.chosen_config

@@ -15,7 +15,6 @@ import sys
 import time
 
 import numpy as np
-from std_msgs.msg import String
 
 from cyl_arm_ga.divergences import diverged_cell
 from cyl_arm_ga.divergences import DivergenceLog
@@ -266,6 +265,7 @@ class OptimizationRun:
 
     def _mark_episode(self, index, spec, episode, namespace):
         """An /optimizer/episode marker: which gains and fitness the recorded episode had."""
+        from std_msgs.msg import String  # a recorded run only: tune() on the twin needs none
         config = spec.controller
         self.episodes_recorded += 1
         start_ns = episode.start_time_ns or time.time_ns()

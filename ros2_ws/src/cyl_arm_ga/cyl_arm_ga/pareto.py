@@ -158,8 +158,9 @@ def choose(objectives, violation, limit):
 
 
 @dataclass
-class TuningResult:
-    """The outcome of a deployment tuning: the front and the chosen point."""
+class FrontResult:
+    """The outcome of NSGA-II on the plant set: the front and the chosen point (a run's
+    whole result is cyl_arm_ga.tuning.TuningResult)."""
 
     success: bool
     message: str
@@ -226,7 +227,7 @@ class ParetoTuning:
         else:
             message = (f'no front point has mean chattering <= {self.chattering_limit:.4g}; '
                        f'chosen: the front point of lowest chattering')
-        return TuningResult(
+        return FrontResult(
             success=index is not None and met,
             message=f'nsga-ii stopped because {self.moga.message}; {message}.',
             stop_reason=self.moga.stop_reason, front_x=x, front_f=f, front_diverged=diverged,

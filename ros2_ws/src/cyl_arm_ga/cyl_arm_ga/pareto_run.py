@@ -62,6 +62,7 @@ class ParetoRun:
         self.settings = settings
         self.pool = None
         self.verification = None
+        self.front = None   # the FrontResult, once the search has ended
         self.out = out
         self.directory = RunDirectory(settings.output_dir)
         self.directory.prepare(settings.resume)
@@ -192,12 +193,13 @@ class ParetoRun:
             'worst': float(np.max(front_ise)) if front_ise.size else math.inf,
             'elapsed_s': row['elapsed_s'], 'best_x': row['genes'] or [math.nan] * 10,
             'gene_names': PARETO_GENE_NAMES, 'best_chattering': chattering,
-            'hypervolume': row['hypervolume']})
+            'hypervolume': row['hypervolume'], 'feasible': row['feasible'],
+            'front_size': row['front_size']})
 
     def write_results(self, wall):
         timing = {'search_s': time.monotonic() - self.search_started}
         figure_started = time.monotonic()
-        result = self.tuning.result()
+        result = self.front = self.tuning.result()
         self.directory.write_rows('front.csv', front_fields(result), front_rows(result))
         p = self.pareto
         title = (f'{p.scenario}: front over {p.plants} plants (seed {p.plant_seed}), '

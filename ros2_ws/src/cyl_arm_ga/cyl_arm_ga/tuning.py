@@ -30,8 +30,9 @@ RESULT_KEYS = {
     'objective': str, 'success': bool, 'message': str, 'stop_reason': str,
     'best_fitness': (float, type(None)), 'best_genes': (dict, type(None)),
     'chosen': (dict, type(None)), 'front': list, 'generations': int, 'evaluations': int,
-    'wall_time_s': float, 'scenario': str, 'seed': int, 'evaluation': str, 'law': str,
-    'verification': list, 'timing': dict}
+    'wall_time_s': float, 'scenario': str, 'seed': int, 'evaluation': str, 'backend': str,
+    'law': str, 'boundary_layer': (int, float, type(None)), 'verification': list,
+    'timing': dict}
 
 
 def result_schema_errors(record):
@@ -58,6 +59,7 @@ class TuningResult:
     stop_reason: str
     chosen_config: object | None   # ControllerConfig of the chosen (ise: best) genes
     front: list                    # result.json's front: one point for objective ise
+    chosen: int | None             # index of the chosen point in the front
     history: list
     generations: int
     evaluations: int
@@ -73,17 +75,22 @@ class TuningResult:
             config = config_of([genes[n] for n in PARETO_GENE_NAMES], run.tuning.problem.scenario)
         elif genes is not None:
             config = run.config_of([genes[n] for n in GENE_NAMES])
-        history = run.history if run.objective == 'pareto' else run.ga.history
+        pareto = run.objective == 'pareto'
+        history = run.history if pareto else run.ga.history
         return cls(objective=record['objective'], success=record['success'],
                    message=record['message'], stop_reason=record['stop_reason'],
-                   chosen_config=config, front=record['front'], history=history,
+                   chosen_config=config, front=record['front'],
+                   chosen=run.front.chosen if pareto else 0, history=history,
                    generations=record['generations'], evaluations=record['evaluations'],
                    timing=record['timing'], verification=record['verification'],
                    directory=run.directory.given, record=record)
 
 
 class ProgressSink:
-    """A run's progress rows to a callable (or nowhere); a sink as optimization.SilentSink."""
+    """A run's progress rows to a callable (or nowhere); a sink as optimization.SilentSink.
+    A row holds what the optimizer's progress topics publish: generation, evaluations, best,
+    mean, worst, elapsed_s, best_x (objective pareto: the chosen point's, with
+    best_chattering, hypervolume, feasible and front_size)."""
 
     def __init__(self, progress=None):
         self._progress = progress

@@ -106,7 +106,7 @@ def front_from_run(directory):
 
 
 def front_from_result(result, settings):
-    """The same from a TuningResult of an in-process tuning (cyl_arm_ga.pareto)."""
+    """The same from a FrontResult of an in-process tuning (cyl_arm_ga.pareto)."""
     return {'f': result.front_f.tolist(), 'chosen': result.chosen, 'presets': result.presets,
             'chattering_limit': result.chattering_limit, 'plants': settings.plants,
             'plant_seed': settings.plant_seed, 'directory': None}
