@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from cyl_arm_ga.optimization import OptimizationRun
 from cyl_arm_ga.optimization import PrintLogger
+from cyl_arm_ga.optimization import SilentSink
 from cyl_arm_ga.pareto import config_of
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto_run import ParetoRun
@@ -70,12 +71,13 @@ class TuningResult:
 
     @classmethod
     def of(cls, run, record):
+        """The result of a finished OptimizationRun or ParetoRun and its result.json."""
+        pareto = run.objective == 'pareto'
         genes, config = record['best_genes'], None
-        if genes is not None and run.objective == 'pareto':
+        if genes is not None and pareto:
             config = config_of([genes[n] for n in PARETO_GENE_NAMES], run.tuning.problem.scenario)
         elif genes is not None:
             config = run.config_of([genes[n] for n in GENE_NAMES])
-        pareto = run.objective == 'pareto'
         history = run.history if pareto else run.ga.history
         return cls(objective=record['objective'], success=record['success'],
                    message=record['message'], stop_reason=record['stop_reason'],
@@ -86,8 +88,8 @@ class TuningResult:
                    directory=run.directory.given, record=record)
 
 
-class ProgressSink:
-    """A run's progress rows to a callable (or nowhere); a sink as optimization.SilentSink.
+class ProgressSink(SilentSink):
+    """A run's progress rows to a callable (or nowhere); optimization.SilentSink otherwise.
     A row holds what the optimizer's progress topics publish: generation, evaluations, best,
     mean, worst, elapsed_s, best_x (objective pareto: the chosen point's, with
     best_chattering, hypervolume, feasible and front_size)."""
@@ -98,12 +100,6 @@ class ProgressSink:
     def progress(self, row):
         if self._progress is not None:
             self._progress(row)
-
-    def episode(self, marker):
-        pass
-
-    def topic(self, key):
-        return f'/{key}'
 
 
 class Tuning:
