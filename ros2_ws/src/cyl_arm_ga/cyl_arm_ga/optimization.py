@@ -1,6 +1,6 @@
 """One optimizer run, from the first generation (or a checkpoint) to the result files.
 
-Node-agnostic: the optimizer node (optimizer_node.make_run) gives it the problem that
+Node-agnostic: tuning.Tuning (which `tune()` and the optimizer node use) gives it the problem that
 evaluates every generation (cyl_arm_ga.problems: a TwinProblem or a RosProblem of the run's
 EpisodeSpec, the one value that says what every episode runs, on the twin and over ROS
 alike), where the run starts (run_start: directory, settings, checkpoint), the sink of its

@@ -1,6 +1,6 @@
 """Where an optimizer run (objective ise) starts: its run directory, its settings (a resumed
-run's own, from its checkpoint) and the EpisodeSpec of its episodes. The optimizer node
-builds the run's problem and workers from a RunStart (optimizer_node.make_run).
+run's own, from its checkpoint) and the EpisodeSpec of its episodes. tuning.Tuning builds
+the run's problem and workers from a RunStart.
 """
 
 from dataclasses import dataclass
