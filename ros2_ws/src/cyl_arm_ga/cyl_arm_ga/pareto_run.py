@@ -27,6 +27,7 @@ from cyl_arm_ga.optimization import SilentSink
 from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import OBJECTIVES
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
+from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
 from cyl_arm_ga.run_directory import RunDirectory
@@ -53,20 +54,22 @@ class ParetoRun:
     objective = 'pareto'
 
     def __init__(self, settings, out=print, sink=None, logger=None, workers=None):
-        """settings: the node's validated settings, with settings['pareto'] a ParetoSettings;
+        """settings: TuningSettings (its `pareto`, or the checkpoint's to resume);
         workers(scenario, namespaces, log_dir) starts the verification's WorkerPool (the
-        node's; needed when settings['verify'] is not 'none')."""
+        node's; needed when settings.verify is not 'none')."""
         self.logger = logger if logger is not None else PrintLogger()
         self.workers = workers
         self.sink = sink if sink is not None else SilentSink()
         self.settings = settings
         self.pool = None
         self.verification = None
+        self.front = None   # the FrontResult, once the search has ended
         self.out = out
-        self.directory = RunDirectory(settings['output_dir'])
-        self.directory.prepare(settings['resume'])
-        pareto, state, self.elapsed_before = settings['pareto'], None, 0.0
-        if settings['resume']:
+        self.directory = RunDirectory(settings.output_dir)
+        self.directory.prepare(settings.resume)
+        # resuming a pareto run started as another objective: the checkpoint's settings
+        pareto, state, self.elapsed_before = settings.pareto or ParetoSettings(), None, 0.0
+        if settings.resume:
             checkpoint = self.directory.read_checkpoint()
             stored = checkpoint['settings']
             changed = [k for k in RUN_SETTINGS if stored.get(k) != getattr(pareto, k)]
@@ -86,11 +89,11 @@ class ParetoRun:
     def open(self):
         """Start the verification worker (the plant set itself is evaluated on the twin)."""
         s = self.settings
-        if s['verify'] != 'none':
+        if s.verify != 'none':
             if self.workers is None:
                 raise ValueError('verify over ROS needs the workers of a node')
             self.pool = self.workers(self.tuning.problem.scenario,
-                                     s['worker_namespaces'][:1], self.directory.path)
+                                     s.worker_namespaces[:1], self.directory.path)
 
     def close(self):
         pool, self.pool = self.pool, None
@@ -191,12 +194,13 @@ class ParetoRun:
             'worst': float(np.max(front_ise)) if front_ise.size else math.inf,
             'elapsed_s': row['elapsed_s'], 'best_x': row['genes'] or [math.nan] * 10,
             'gene_names': PARETO_GENE_NAMES, 'best_chattering': chattering,
-            'hypervolume': row['hypervolume']})
+            'hypervolume': row['hypervolume'], 'feasible': row['feasible'],
+            'front_size': row['front_size']})
 
     def write_results(self, wall):
         timing = {'search_s': time.monotonic() - self.search_started}
         figure_started = time.monotonic()
-        result = self.tuning.result()
+        result = self.front = self.tuning.result()
         self.directory.write_rows('front.csv', front_fields(result), front_rows(result))
         p = self.pareto
         title = (f'{p.scenario}: front over {p.plants} plants (seed {p.plant_seed}), '
@@ -210,8 +214,8 @@ class ParetoRun:
             self.verification = self.verify(result.chosen_config)
             timing['verification_s'] = time.monotonic() - verify_started
         summary = result_summary(result, p, wall)
-        if self.settings.get('command'):   # the optimizer node's command line
-            summary['command'] = self.settings['command']
+        if self.settings.command:   # the optimizer node's command line
+            summary['command'] = self.settings.command
         summary['timing'] = timing
         summary['verification'] = [] if self.verification is None else [self.verification]
         self.directory.write_json('result.json', summary)
