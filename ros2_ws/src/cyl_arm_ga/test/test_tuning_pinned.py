@@ -5,9 +5,8 @@ so do `cyl_arm_ga.tune` at the same settings and the resumed run directories of
 test/data/run_directories (written by the optimizer at these settings; objective ise's
 checkpoint carries no objective). Every result.json follows tuning.RESULT_KEYS.
 
-The numbers are the values of the code before the tuning stack's refactor onto one settings
-object and `tune()`, measured at these settings; a change that moves any of them changes what
-users get from a seed, and is no refactor.
+The numbers are what the optimizer gives at these settings, measured, not derived: a change
+that moves any of them changes what users get from a seed, and so is no refactoring.
 """
 
 import json

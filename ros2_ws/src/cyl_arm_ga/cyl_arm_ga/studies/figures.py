@@ -21,6 +21,13 @@ import numpy as np
 from cyl_arm_ga.colours import colour as color
 from cyl_arm_ga.colours import FRONT_COLOUR
 from cyl_arm_ga.colours import OTHER_COLOUR
+from cyl_arm_ga.studies.dense_signals import banded
+from cyl_arm_ga.studies.dense_signals import bin_periods
+from cyl_arm_ga.studies.dense_signals import fit_window
+from cyl_arm_ga.studies.dense_signals import layers
+from cyl_arm_ga.studies.dense_signals import samples
+from cyl_arm_ga.studies.dense_signals import yscale_threshold
+from cyl_arm_ga.studies.dense_signals import zoom_window
 
 
 JOINTS = ('θ1', 'q2', 'q3')
@@ -28,8 +35,6 @@ POSITION_UNITS = ('rad', 'm', 'm')
 TORQUE_UNITS = ('N·m', 'N', 'N')
 VELOCITY_UNITS = ('rad/s', 'm/s', 'm/s')
 DPI = 100
-BINS = 400           # bins of a banded signal over an episode (range and mean per bin)
-ZOOM_PERIODS = 40    # control periods in the sample-by-sample window
 
 
 def label(episode):
@@ -72,7 +77,7 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
         if reference is not None:
             t_ref, values = reference
             ax.plot(t_ref, values[:, i], 'k--', lw=1.2, label='reference $q_d$', zorder=5)
-        layers = _layers(episodes, draw, i)
+        zorders = layers(episodes, draw, i)
         for episode in episodes:
             drawn = draw(episode, i)
             if drawn is None:
@@ -80,15 +85,15 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
             t, y = drawn
             text = label(episode) if i == 0 or reference is None else None
             if zoom:
-                _banded(ax, t, y, per_bin, color(episode.controller), text,
-                        layers[episode.controller])
-                _samples(zoomed[i], t, y, color(episode.controller), zoom)
+                banded(ax, t, y, per_bin, color(episode.controller), text,
+                        zorders[episode.controller])
+                samples(zoomed[i], t, y, color(episode.controller), zoom)
             else:
                 ax.plot(t, y, color=color(episode.controller), lw=0.9, label=text)
         ax.set_xlim(0.0, scenario.duration)
         shade_disturbances(ax, scenario, with_label=i == 0)
         if window is not None:
-            _zoom(ax, episodes, draw, i, window)
+            fit_window(ax, episodes, draw, i, window)
         ax.set_ylabel(ylabels[i])
         if yscale == 'symlog':
             threshold = yscale_threshold(episodes, draw, i)
@@ -98,7 +103,7 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
         ax.grid(alpha=0.3)
         if zoom:
             shade_disturbances(zoomed[i], scenario, with_label=False)
-            _zoom(zoomed[i], episodes, draw, i, zoom)
+            fit_window(zoomed[i], episodes, draw, i, zoom)
             zoomed[i].grid(alpha=0.3)
     axes[-1].set_xlabel('t [s]')
     if zoom:
@@ -107,94 +112,22 @@ def _joint_figure(episodes, scenario, what, ylabels, draw, path, yscale='linear'
         axes[0].set_title(f'whole episode: band = range, line = mean over each '
                           f'{per_bin * scenario.dt * 1e3:g} ms ({per_bin} periods)',
                           fontsize=9)
-    handles, labels = [], []
-    for ax in axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            if lab not in labels:
-                handles.append(h)
-                labels.append(lab)
-    axes[0].legend(handles, labels, fontsize=8, loc='best')
+    axes[0].legend(*_merged_legend(axes), fontsize=8, loc='best')
     fig.suptitle(f'{what}\n{_scenario_title(scenario)}\ncontrollers: '
                  + ', '.join(e.controller for e in episodes), fontsize=11)
     fig.savefig(path, dpi=DPI)
     return path
 
 
-def bin_periods(scenario):
-    """Control periods per bin of a banded signal: about BINS bins per episode, an even
-    number, so that a command switching every period averages to its equivalent control."""
-    return max(2, 2 * round(scenario.steps / (2 * BINS)))
-
-
-def _layers(episodes, draw, i):
-    """{controller: zorder} of joint i's lines: the smoother a signal, the higher it is drawn,
-    so that a chattering controller's mean never hides a smooth one."""
-    roughness = {}
-    for episode in episodes:
-        drawn = draw(episode, i)
-        if drawn is not None and len(drawn[1]) > 1:
-            roughness[episode.controller] = float(np.mean(np.abs(np.diff(drawn[1]))))
-    order = sorted(roughness, key=roughness.get, reverse=True)
-    return {name: 3 + rank for rank, name in enumerate(order)}
-
-
-def _banded(ax, t, y, per_bin, colour, text, zorder):
-    """y(t) as its range (a band) and its mean (a line) over bins of `per_bin` samples: a
-    signal that switches every period stays a readable band, a smooth one stays a line."""
-    n = len(t) // per_bin * per_bin
-    if n == 0:
-        ax.plot(t, y, color=colour, lw=0.9, label=text, zorder=zorder)
-        return
-    bins = np.asarray(y[:n], dtype=float).reshape(-1, per_bin)
-    centres = np.asarray(t[:n], dtype=float).reshape(-1, per_bin).mean(axis=1)
-    ax.fill_between(centres, bins.min(axis=1), bins.max(axis=1), color=colour, alpha=0.15,
-                    lw=0, step='mid', zorder=1)
-    ax.plot(centres, bins.mean(axis=1), color=colour, lw=1.0, label=text, zorder=zorder)
-
-
-def _samples(ax, t, y, colour, zoom):
-    """y(t) over [t0, t1] as held values (each τ is held over its period)."""
-    inside = (t >= zoom[0]) & (t <= zoom[1])
-    ax.plot(t[inside], y[inside], color=colour, lw=0.9, drawstyle='steps-post', marker='.',
-            markersize=2.5)
-
-
-def zoom_window(scenario):
-    """ZOOM_PERIODS periods from the start of the e_max window (after the transient, or the
-    disturbance's onset); the last ZOOM_PERIODS of an episode that ends before that."""
-    length = ZOOM_PERIODS * scenario.dt
-    start = min(scenario.error_window_start, max(0.0, scenario.duration - length))
-    return start, min(scenario.duration, start + length)
-
-
-def _zoom(ax, episodes, draw, i, window):
-    """x limits `window`, y limits from what is drawn inside it (not the transient)."""
-    low, high = np.inf, -np.inf
-    for episode in episodes:
-        drawn = draw(episode, i)
-        if drawn is None:
-            continue
-        t, y = drawn
-        inside = y[(t >= window[0]) & (t <= window[1])]
-        if len(inside):
-            low, high = min(low, inside.min()), max(high, inside.max())
-    ax.set_xlim(*window)
-    if np.isfinite(low) and high > low:
-        margin = 0.05 * (high - low)
-        ax.set_ylim(low - margin, high + margin)
-
-
-def yscale_threshold(episodes, draw, i):
-    """symlog linear range: the power of ten below the smallest controller's typical
-    magnitude (a power of ten keeps the tick labels clean)."""
-    levels = []
-    for episode in episodes:
-        drawn = draw(episode, i)
-        if drawn is not None and len(drawn[1]):
-            level = np.median(np.abs(drawn[1]))
-            if level > 0:
-                levels.append(level)
-    return 10.0 ** np.floor(np.log10(max(min(levels) / 2, 1e-12))) if levels else 1.0
+def _merged_legend(axes):
+    """(handles, labels) of every axis, each label once, in the order first drawn."""
+    handles, labels = [], []
+    for ax in axes:
+        for handle, text in zip(*ax.get_legend_handles_labels()):
+            if text not in labels:
+                handles.append(handle)
+                labels.append(text)
+    return handles, labels
 
 
 def _ok(episode):
