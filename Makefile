@@ -6,7 +6,7 @@ PYTHON ?= python3
 ROS := source env.sh &&
 OBJECTIVE ?= pareto
 
-.PHONY: setup run test lint bench clean
+.PHONY: setup run test test-fast lint bench soak clean
 
 setup:
 	@PYTHON=$(PYTHON) scripts/setup.sh
@@ -17,15 +17,28 @@ run: setup
 lint: setup
 	@$(ROS) ruff check .
 
-# TEST_WORKERS=2: one worker process per core, each test file on one worker (about 7 min
-# instead of 12); the default is one process, because two sources of chance failures were
-# seen only with two workers (README, "On a fresh machine")
-TEST_WORKERS ?= 0
+# `make test`: the whole suite, what CI runs, on TEST_WORKERS processes (pytest-xdist; each
+# test file stays on one worker, and each worker has ROS domains and `ros2` daemons of its
+# own, so that they share no graph); the 15 slowest tests are listed at the end.
+# `make test-fast`: the ROS-free part for the edit loop (the cores, the laws, the GA, the bag
+# format, the message and CLI formats), under a minute: every test not marked `ros` or `slow`
+# (pyproject.toml says what the marks mean, conftest.py sets `ros` on system tests).
+TEST_WORKERS ?= 2
 test: setup lint
-	@$(ROS) python -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	@$(ROS) python -m pytest -n $(TEST_WORKERS) --dist loadfile --durations=15 $(PYTEST_ARGS)
 
+test-fast: setup
+	@$(ROS) python -m pytest -n $(TEST_WORKERS) -m 'not ros and not slow' --durations=15 \
+		$(PYTEST_ARGS)
+
+# `make bench`: every figure against its baseline, written to bench/results.json and as the
+# table of bench/README.md (BENCH_ARGS=--quick: fewer repeats; --only graph,ros: some figures)
 bench: setup
-	@$(ROS) python bench/run.py
+	@$(ROS) python bench/run.py $(BENCH_ARGS)
+
+# `make soak`: a long evaluation:=ros run on two workers, memory and episodes checked
+soak: setup
+	@$(ROS) python bench/soak.py $(SOAK_ARGS)
 
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log

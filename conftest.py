@@ -61,10 +61,10 @@ def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (reserved by domain_coordinator)"
 
 
-# Six times the suite's longest test (101 s in a fresh-clone run, tenth session): a test
-# that runs this long is hung. It fails with every thread's stack in its report, and if it
-# still does not end (a wait no Python signal can interrupt) the session ends
-# SESSION_HANG_GRACE later, its processes killed: CI says where it hung instead of timing out.
+# Many times the suite's longest test (under two minutes): a test that runs this long is
+# hung. It fails with every thread's stack in its report, and if it still does not end (a
+# wait no Python signal can interrupt) the session ends SESSION_HANG_GRACE later, its
+# processes killed: CI says where it hung instead of timing out.
 # (TEST_HANG_LIMIT / SESSION_HANG_GRACE in the environment: the guard's own test sets them)
 TEST_HANG_LIMIT = float(os.environ.get('TEST_HANG_LIMIT', 600.0))  # s
 SESSION_HANG_GRACE = float(os.environ.get('SESSION_HANG_GRACE', 120.0))  # s
@@ -113,16 +113,19 @@ def _end_hung_session(config, nodeid):
     os._exit(1)
 
 
-def pytest_terminal_summary(terminalreporter):
-    """What tests measured (their `record_property('measured', text)`), after the results:
-    the reports carry it from pytest-xdist's workers too."""
-    texts = [value for reports in terminalreporter.stats.values() for report in reports
-             if getattr(report, 'when', None) == 'call'
-             for name, value in report.user_properties if name == 'measured']
-    if texts:
-        terminalreporter.section('measured by the tests')
-        for text in texts:
-            terminalreporter.line(text)
+ROS_FIXTURES = {'processes', 'module_processes', 'ros_context', 'spare_domains',
+                'output_lines', 'graph', 'ros2', 'ros2_many'}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark `ros` every test that needs ROS processes or a DDS graph: the system tests of
+    tests/, those that take one of the fixtures that start or reach them (ROS_FIXTURES), and
+    those of modules marked `ros` themselves (`pytestmark`). `make test-fast` runs the rest."""
+    system_tests = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'tests') + os.sep
+    for item in items:
+        if (str(item.path).startswith(system_tests)
+                or ROS_FIXTURES & set(getattr(item, 'fixturenames', ()))):
+            item.add_marker(pytest.mark.ros)
 
 
 def pytest_unconfigure(config):

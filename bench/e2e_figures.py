@@ -13,7 +13,7 @@ Baselines, measured in the same run:
   figure 3 (the transport-bound ideal); with 2 workers: the 1-worker generation, as the
   command's wall time and as the generation's own time (the optimizer's `search_s` in
   result.json: the workers' start-up, four processes on two cores with 2 workers, is not
-  part of a generation; target <= 0.6, issue 18), beside the machine's own floor for that
+  part of a generation; target <= 0.6), beside the machine's own floor for that
   ratio: two copies of a CPU-bound job (a pure Python loop, one process each, as the
   workers are) run at once, against twice one copy run alone (0.5 on two free cores);
 - `compare --quick`: the bare rclpy process (memory) and, for its wall time, the default

@@ -9,7 +9,7 @@ steps (gains and reset included).
 The baseline is bench/pingpong.py: two more child processes exchanging the step's two
 messages (JointState out, Float64MultiArray back), one round trip per step, on each executor
 and each wire (rclpy message objects; raw CDR bytes). Each step is taken against the fastest
-ping-pong of message objects of the same repeat (issue 18's baseline: the fastest plain
+ping-pong of message objects of the same repeat (the target's baseline: the fastest plain
 ping-pong) and, in a second row, against the fastest raw one (the transport alone: the
 nodes send and read raw bytes, cyl_arm_sim.wire). The sessions stay up for the whole figure
 and their rounds are interleaved (ping-pong, episode, ping-pong, ...), so that each ratio

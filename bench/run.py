@@ -3,10 +3,13 @@
     python bench/run.py              # the full benchmark (~25 min on 2 cores)
     python bench/run.py --quick      # fewer repeats and smaller budgets (~3 min)
     python bench/run.py --only twin,ga
+    python bench/run.py --table      # only rewrite bench/README.md's table from the results
 
-Prints a table and writes bench/results.json (machine, date, and for every figure its value,
-baseline and ratio with median, spread (q25..q75) and repeats). bench/README.md explains the
-figures and their baselines. Run it in the ROS shell (`source env.sh`), as `make bench` does.
+Prints a table and writes bench/results.json (for every figure its value, baseline and ratio
+with median, spread (q25..q75) and repeats, and the machine, mode and commit it was measured
+on; a run of some figures replaces those and keeps the others), then rewrites the table in
+bench/README.md from that file. bench/README.md explains the figures and their baselines. Run
+it in the ROS shell (`source env.sh`), as `make bench` does.
 """
 
 import argparse
@@ -21,7 +24,9 @@ import time
 
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FIGURES = ('twin', 'throughput', 'ros', 'ga', 'e2e', 'pareto')
+README = os.path.join(HERE, 'README.md')
+TABLE_START = '<!-- the table below is written by bench/run.py from bench/results.json -->'
+TABLE_END = '<!-- end of the table -->'
 
 # Our own ROS domain (150..160, or CYL_ARM_BENCH_DOMAIN_ID), discovery on this host only: set
 # before any rclpy context exists; every child process inherits it.
@@ -31,21 +36,33 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import e2e_figures  # noqa: E402
 import ga_figures  # noqa: E402
+import graph_figures  # noqa: E402
 import numba  # noqa: E402
 import pareto_figures  # noqa: E402
 import ros_figures  # noqa: E402
 import twin_figures  # noqa: E402
 
 
+# Figures that need nothing from the others: name -> (key in results.json, its rows from the
+# settings). A new figure module registers here and gets its settings in SETTINGS.
+INDEPENDENT = {
+    'ga': ('4_ga_quality', lambda s: ga_figures.measure(s['ga_seeds'], s['ga_budget'])),
+    'pareto': ('6_pareto_front',
+               lambda s: pareto_figures.measure(s['pareto_seeds'], s['pareto_generations'])),
+    'graph': ('7_ros2_graph', lambda s: graph_figures.measure(s['graph_batches'])),
+}
+FIGURES = ('twin', 'throughput', 'ros', 'e2e', *INDEPENDENT)
+
+
 SETTINGS = {
     'full': {'episode_pairs': 41, 'throughput_repeats': 5, 'ros_episodes': 7,
              'ga_seeds': (0, 1, 2, 3, 4), 'ga_budget': 2680, 'e2e_repeats': 1,
              'generation_repeats': 3, 'sizes': twin_figures.POPULATION_SIZES,
-             'pareto_seeds': (0, 1, 2), 'pareto_generations': 100},
+             'pareto_seeds': (0, 1, 2), 'pareto_generations': 100, 'graph_batches': 5},
     'quick': {'episode_pairs': 11, 'throughput_repeats': 2, 'ros_episodes': 2,
               'ga_seeds': (0, 1), 'ga_budget': 600, 'e2e_repeats': 1, 'generation_repeats': 1,
               'sizes': (1, 20, 200),
-              'pareto_seeds': (0,), 'pareto_generations': 20},
+              'pareto_seeds': (0,), 'pareto_generations': 20, 'graph_batches': 2},
 }
 
 
@@ -132,13 +149,111 @@ def save(results, path):
         stream.write('\n')
 
 
+def merged(previous, results):
+    """`results` with the figures of `previous` it did not measure, each with its own run."""
+    runs = dict(previous.get('runs', {}))
+    for key in results['figures']:
+        runs[key] = {name: results[name] for name in ('mode', 'date', 'machine', 'settings')}
+    figures = {**previous.get('figures', {}), **results['figures']}
+    return {**results, 'figures': dict(sorted(figures.items())), 'runs': runs}
+
+
+def _cell(summary, unit=''):
+    if summary.get('median') is None:
+        return '-'
+    return (f'{_fmt(summary["median"])} [{_fmt(summary["q25"])}..{_fmt(summary["q75"])}]'
+            + (f' {unit}' if unit else ''))
+
+
+def markdown_table(results):
+    """bench/README.md's table: one line per figure row of the results."""
+    lines = ['| figure | value: median [q25..q75] | baseline | ratio: median [q25..q75] '
+             '| target | n |', '|---|---|---|---|---|---|']
+    for row in _rows(results):
+        if 'skipped' in row:
+            lines.append(f'| {row["name"]} | skipped: {row["skipped"]} | | | | |')
+            continue
+        target = ''
+        if row.get('target') is not None:
+            higher = row['name'].startswith('twin throughput') or row.get('better') == 'higher'
+            target = (('≥ ' if higher else '≤ ') + f'{row["target"]:g} '
+                      + ('(met)' if row.get('meets_target') else '(**missed**)'))
+        lines.append(f'| {row["name"]} | {_cell(row["value"], row["unit"])} | '
+                     f'{row["baseline"]["name"]}: {_fmt(row["baseline"]["median"])} | '
+                     f'{_cell(row["ratio"])} | {target} | {row["repeats"]} |')
+    return '\n'.join(lines)
+
+
+def write_readme_table(results, path=README):
+    with open(path) as stream:
+        text = stream.read()
+    before, rest = text.split(TABLE_START, 1)
+    _, after = rest.split(TABLE_END, 1)
+    with open(path, 'w') as stream:
+        stream.write(f'{before}{TABLE_START}\n{markdown_table(results)}\n{TABLE_END}{after}')
+
+
+def measure(only, s, quick, results, progress):
+    """Fill results['figures'] with the figures in `only`; returns the notes."""
+    notes = []
+    c_loop = twin_figures.CLoop()
+    try:
+        if 'twin' in only:
+            progress('twin episode cost against the C loop')
+            results['figures']['1_twin_episode'] = [
+                twin_figures.episode_cost(c_loop, name, s['episode_pairs'])
+                for name in ('paper', '1khz')]
+            results['figures']['1b_full_episode'] = [
+                twin_figures.full_episode_cost('paper', s['episode_pairs'])]
+        if 'throughput' in only or 'e2e' in only:
+            progress('population throughput')
+            sizes = s['sizes'] if 'throughput' in only else (20,)
+            throughput = twin_figures.throughput(c_loop, s['throughput_repeats'], sizes)
+            if 'throughput' in only:
+                results['figures']['2_throughput'] = throughput
+    finally:
+        c_loop.close()
+    ping_pong_us = None
+    if 'ros' in only or 'e2e' in only:
+        progress('ROS lockstep step against the ping-pong')
+        rows = ros_figures.measure(s['ros_episodes'], node_executors=('single', 'events'))
+        ping_pong_us = rows[0]['baseline']['median']
+        if 'ros' in only:
+            results['figures']['3_ros_step'] = rows
+    if 'e2e' in only:
+        progress('end to end')
+        population_20 = [r for r in throughput if r['population'] == 20]
+        episode_s = 1.0 / population_20[-1]['value']['median']  # all threads
+        results['figures']['5_end_to_end'] = e2e_figures.measure(
+            s['e2e_repeats'], episode_s, ping_pong_us, quick=quick, progress=progress,
+            generation_repeats=s['generation_repeats'])
+        if s['e2e_repeats'] == 1:
+            notes.append('end-to-end figures are single runs (each costs minutes), but for the '
+                         f'ros generations ({s["generation_repeats"]} each, alternating)')
+    for name, (key, rows_of) in INDEPENDENT.items():
+        if name in only:
+            progress(name)
+            results['figures'][key] = rows_of(s)
+    return notes
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='fewer repeats, smaller budgets')
     parser.add_argument('--only', default=','.join(FIGURES),
                         help=f'comma-separated figures among {",".join(FIGURES)}')
     parser.add_argument('--output', default=os.path.join(HERE, 'results.json'))
+    parser.add_argument('--table', action='store_true',
+                        help='measure nothing: rewrite bench/README.md\'s table from --output')
     args = parser.parse_args(argv)
+    previous = {}
+    if os.path.exists(args.output):
+        with open(args.output) as stream:
+            previous = json.load(stream)
+    if args.table:
+        write_readme_table(previous)
+        print(table(previous))
+        return 0
     only = [f.strip() for f in args.only.split(',') if f.strip()]
     unknown = set(only) - set(FIGURES)
     if unknown:
@@ -150,59 +265,15 @@ def main(argv=None):
                'machine': machine(), 'settings': {k: list(v) if isinstance(v, tuple) else v
                                                   for k, v in s.items()},
                'figures': {}}
-    notes = []
 
     def progress(text):
         print(f'[{time.perf_counter() - started:6.0f} s] {text}', file=sys.stderr, flush=True)
         save(results, args.output + '.partial')  # what is done so far, if the run is cut
 
-    c_loop = twin_figures.CLoop()
-    try:
-        if 'twin' in only:
-            progress('1. twin episode cost against the C loop')
-            results['figures']['1_twin_episode'] = [
-                twin_figures.episode_cost(c_loop, name, s['episode_pairs'])
-                for name in ('paper', '1khz')]
-            results['figures']['1b_full_episode'] = [
-                twin_figures.full_episode_cost('paper', s['episode_pairs'])]
-        if 'throughput' in only or 'e2e' in only:
-            progress('2. population throughput')
-            sizes = s['sizes'] if 'throughput' in only else (20,)
-            throughput = twin_figures.throughput(c_loop, s['throughput_repeats'], sizes)
-            if 'throughput' in only:
-                results['figures']['2_throughput'] = throughput
-    finally:
-        c_loop.close()
-    ping_pong_us = None
-    if 'ros' in only or 'e2e' in only:
-        progress('3. ROS lockstep step against the ping-pong')
-        rows = ros_figures.measure(s['ros_episodes'], node_executors=('single', 'events'))
-        ping_pong_us = rows[0]['baseline']['median']
-        if 'ros' in only:
-            results['figures']['3_ros_step'] = rows
-    if 'ga' in only:
-        progress('4. GA quality at the paper budget')
-        results['figures']['4_ga_quality'] = ga_figures.measure(s['ga_seeds'], s['ga_budget'])
-    if 'e2e' in only:
-        progress('5. end to end')
-        population_20 = [r for r in throughput if r['population'] == 20]
-        episode_s = 1.0 / population_20[-1]['value']['median']  # all threads
-        results['figures']['5_end_to_end'] = e2e_figures.measure(
-            s['e2e_repeats'], episode_s, ping_pong_us, quick=args.quick, progress=progress,
-            generation_repeats=s['generation_repeats'])
-        if s['e2e_repeats'] == 1:
-            notes.append('end-to-end figures are single runs (each costs minutes), but for the '
-                         f'ros generations ({s["generation_repeats"]} each, alternating)')
-    if 'pareto' in only:
-        progress('6. deployment front against pymoo NSGA2')
-        results['figures']['6_pareto_front'] = pareto_figures.measure(
-            s['pareto_seeds'], s['pareto_generations'])
+    notes = measure(only, s, args.quick, results, progress)
     results['machine']['load_average_at_end'] = os.getloadavg()
     results['wall_time_s'] = time.perf_counter() - started
     results['notes'] = notes
-    save(results, args.output)
-    if os.path.exists(args.output + '.partial'):
-        os.remove(args.output + '.partial')
     m = results['machine']
     print(f'cyl_arm bench ({mode}), {results["date"]}: {m["cpu"]}, {m["cores"]} cores, '
           f'Python {m["python"]}, numba {m["numba"]}, {m["gcc"]}, {m["rmw"]}; load average '
@@ -211,7 +282,14 @@ def main(argv=None):
     print(table(results))
     for note in notes:
         print(f'note: {note}')
-    print(f'results: {os.path.relpath(args.output)} ({results["wall_time_s"]:.0f} s)')
+    everything = merged(previous, results)
+    save(everything, args.output)
+    if os.path.exists(args.output + '.partial'):
+        os.remove(args.output + '.partial')
+    if os.path.abspath(args.output) == os.path.join(HERE, 'results.json'):
+        write_readme_table(everything)
+    print(f'results: {os.path.relpath(args.output)} ({results["wall_time_s"]:.0f} s), '
+          'table: bench/README.md')
     return 0
 
 

@@ -59,8 +59,7 @@ def plant_set_rows():
 def main(path):
     commit = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True,
                             check=True).stdout.strip()
-    document = {'provenance': f'bench/twin_reference_metrics.py at commit {commit}, before '
-                              'the kernels of issue 18 were changed',
+    document = {'provenance': f'bench/twin_reference_metrics.py at commit {commit}',
                 'rows': reference_rows(), 'plant_set_rows': plant_set_rows()}
     with open(path, 'w') as stream:
         json.dump(document, stream, indent=1)

@@ -1,4 +1,4 @@
-"""Workers on other hosts, found over the ROS 2 domain, and one host cut off mid-run (issue 9).
+"""Workers on other hosts, found over the ROS 2 domain, and one host cut off mid-run.
 
 Three network namespaces stand in for three machines: an optimizer host and two worker hosts,
 joined by veth links to a bridge on the optimizer host, in a private subnet that exists only
@@ -28,8 +28,8 @@ SMALL = ('scenario:=1khz_quick', 'population_size:=6', 'max_generations:=3', 'se
 RESULT_KEYS = ('best_fitness', 'best_genes', 'generations', 'evaluations', 'stop_reason')
 RUN_TIMEOUT = 300.0
 # Short, so that the cut host is dropped soon, but above what a worker's first step can take
-# on two cores that both workers start on at once (a quiet fresh-clone run saw 3 s pass at
-# step 0 with all four match counts in place).
+# on two cores that both workers start on at once (3 s at step 0, all four match counts in
+# place, on a quiet 2-core machine).
 STALL_TIMEOUT = 6.0
 
 

@@ -1,4 +1,4 @@
-"""Faults and bad input injected for real into the optimizer over ROS (issue 9).
+"""Faults and bad input injected for real into the optimizer over ROS.
 
 Real processes, real signals, real namespaces: a worker's `sim` or `smc` is killed or stopped
 mid-episode, the optimizer itself is killed, interrupted or runs out of disk, and every

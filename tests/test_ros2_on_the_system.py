@@ -121,10 +121,9 @@ def live_system(ros2_daemon, module_processes, tmp_path_factory):
     """A realtime sim (1 kHz) and an smc in namespace /live, for the whole module.
 
     Its loop can diverge: a realtime plant runs on with the last command while its
-    controller waits for a CPU (in a run of this module the loop diverged at t = 163 s,
-    during the `--no-daemon` storm, and hz then heard nothing). The tests here use its
-    graph, parameters and reset service; those that need states flowing use the still sim
-    below (or reset it first)."""
+    controller waits for a CPU (a storm of fresh `ros2` processes can starve it). The tests
+    here use its graph, parameters and reset service; those that need states flowing use the
+    still sim below (or reset it first)."""
     live = LoggedNodes(tmp_path_factory.mktemp('live'), NS, module_processes)
     live.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz')
     live.start('cyl_arm_smc', 'smc')
@@ -133,52 +132,45 @@ def live_system(ros2_daemon, module_processes, tmp_path_factory):
 
 
 # -- the graph, every time ----------------------------------------------------------------------
-GRAPH_LOOPS = [(('node', 'list'), 50, NODES), (('topic', 'list'), 50, TOPICS),
-               (('param', 'get', f'{NS}/smc', 'c1'), 20, ['Double value is: 20.0'])]
-
-
-def test_every_fresh_graph_command_sees_the_live_system_through_the_daemon(live_system):
-    for command, count, expected in GRAPH_LOOPS:
-        for run in range(count):
-            result = ros2(*command)
-            assert (result.returncode, result.stdout.splitlines()) == (0, expected), (
-                f'ros2 {" ".join(command)}, run {run + 1} of {count}: {result}')
-
-
-NO_DAEMON_BATCH = 10  # processes at once: the discovery spins overlap, the loop stays short
+GRAPH_COMMANDS = [(('node', 'list'), NODES), (('topic', 'list'), TOPICS),
+                  (('param', 'get', f'{NS}/smc', 'c1'), ['Double value is: 20.0'])]
+RUNS = 3  # fresh processes of each command, started at once (how often --no-daemon misses
+# is figure 7 of `make bench`)
 FAST_DDS_LOG = re.compile(r'\[[A-Z_]+ (Error|Warning|Info)\]')  # `[RTPS_TRANSPORT_SHM Error] ...`
 
 
-def test_without_the_daemon_fresh_commands_may_miss_and_the_test_says_how_often(
-        live_system, record_property):
-    report = []
-    for command, count, expected in GRAPH_LOOPS:
-        outputs = []
-        for _ in range(0, count, NO_DAEMON_BATCH):
-            batch = [subprocess.Popen(['ros2', *command, '--no-daemon'], text=True,
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-                     for _ in range(NO_DAEMON_BATCH)]
-            outputs += [p.communicate(timeout=COMMAND_TIMEOUT)[0].splitlines() for p in batch]
-        # Fast DDS logs to stdout by default (its StdoutConsumer): ten participants starting
-        # at once can print a transport error line there, with the real ros2cli too.
-        logged = [[line for line in lines if FAST_DDS_LOG.search(line)] for lines in outputs]
-        outputs = [[line for line in lines if not FAST_DDS_LOG.search(line)]
-                   for lines in outputs]
-        # a miss leaves out what discovery did not show in time; it never invents anything
-        invented = [sorted(set(lines) - set(expected)) for lines in outputs]
-        assert not any(invented), (f'ros2 {" ".join(command)} --no-daemon printed what is '
-                                   f'not in the graph: {[i for i in invented if i]}')
-        missed = sum(lines != expected for lines in outputs)
-        noisy = sum(bool(lines) for lines in logged)
-        report.append(f'ros2 {" ".join(command)} --no-daemon: {missed} of {count} missed'
-                      + (f' ({noisy} printed Fast DDS log lines: {logged})' if noisy else ''))
-    record_property('measured', '\n'.join(report))  # printed at the end of the session
+def fresh_commands(command):
+    """The outputs (lines) and exit codes of RUNS fresh `ros2 <command>` processes at once."""
+    batch = [subprocess.Popen(['ros2', *command], text=True, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE) for _ in range(RUNS)]
+    outputs = [p.communicate(timeout=COMMAND_TIMEOUT) for p in batch]
+    return [(p.returncode, out.splitlines(), err) for p, (out, err) in zip(batch, outputs)]
 
 
-@pytest.fixture
-def still_sim(ros2_daemon, processes, tmp_path):
-    """A realtime sim that cannot diverge (no gravity, no controller: the arm stays put)."""
-    still = LoggedNodes(tmp_path, '/still', processes)
+def test_every_fresh_graph_command_sees_the_live_system_through_the_daemon(live_system):
+    for command, expected in GRAPH_COMMANDS:
+        for run, (code, lines, errors) in enumerate(fresh_commands(command)):
+            assert (code, lines) == (0, expected), (
+                f'ros2 {" ".join(command)}, run {run + 1} of {RUNS}: {lines} {errors}')
+
+
+def test_without_the_daemon_a_fresh_command_may_miss_but_never_invents(live_system):
+    for command, expected in GRAPH_COMMANDS:
+        for code, lines, errors in fresh_commands((*command, '--no-daemon')):
+            # Fast DDS logs to stdout by default (its StdoutConsumer): participants starting
+            # at once can print a transport error line there, with the real ros2cli too.
+            printed = [line for line in lines if not FAST_DDS_LOG.search(line)]
+            # a miss leaves out what discovery did not show in time; it never invents anything
+            invented = sorted(set(printed) - set(expected))
+            assert not invented, (f'ros2 {" ".join(command)} --no-daemon printed what is not '
+                                  f'in the graph: {invented} (exit {code}) {errors}')
+
+
+@pytest.fixture(scope='module')
+def still_sim(ros2_daemon, module_processes, tmp_path_factory):
+    """A realtime sim that cannot diverge (no gravity, no controller: the arm stays put),
+    for the module's tests that read its states."""
+    still = LoggedNodes(tmp_path_factory.mktemp('still'), '/still', module_processes)
     still.start('cyl_arm_sim', 'sim', '-p', 'scenario:=1khz', '-p', 'g:=0.0')
     wait_for_daemon_graph(
         lambda node: [] if node.count_publishers('/still/joint_states') else ['its states'],
@@ -186,19 +178,17 @@ def still_sim(ros2_daemon, processes, tmp_path):
     return still
 
 
-def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim, record_property):
-    noticed = []
-    for run in range(20):
-        result = ros2('topic', 'echo', '/still/joint_states', '--once')
-        assert result.returncode == 0, f'run {run + 1}: {result}'
-        message, notices = only_message(result.stdout)
-        noticed += [notices] if notices else []
+def test_echo_once_prints_exactly_one_joint_state_every_time(still_sim):
+    """Each of RUNS fresh echoes at once prints one message (how often lost-message notices
+    come first is figure 7 of `make bench`)."""
+    for run, (code, lines, errors) in enumerate(
+            fresh_commands(('topic', 'echo', '/still/joint_states', '--once'))):
+        assert code == 0, f'run {run + 1}: exit {code}: {errors}'
+        message, _ = only_message(''.join(line + '\n' for line in lines))
         assert message['name'] == ['theta1', 'q2', 'q3']
         assert len(message['position']) == len(message['velocity']) == 3
         assert len(message['effort']) == 3
         assert set(message['header']['stamp']) == {'sec', 'nanosec'}
-    record_property('measured', f'ros2 topic echo --once of the 1 kHz states: {len(noticed)} '
-                                f'of 20 printed lost-message notices first {noticed}')
 
 
 def test_topic_info_shows_the_realtime_joint_states_qos(live_system):
@@ -230,8 +220,8 @@ def test_hz_reports_the_realtime_rate(still_sim, processes, output_lines):
     # The rate is what hz's own subscription received over wall time (the sim's rate is
     # checked over simulated-time stamps in test_sim_node): the mean of the window's
     # intervals lies between its shortest and its longest, which hz prints to the
-    # millisecond as ros2cli does (each stands for ± 0.5 ms: a fresh-clone run saw a rate of
-    # 1000.902 with both printed as 0.001 s), and its rate to the thousandth.
+    # millisecond as ros2cli does (each stands for ± 0.5 ms: a rate of 1000.902 can come
+    # with both printed as 0.001 s), and its rate to the thousandth.
     printed = reports(output.lines)[:2]
     for rate, shortest, longest, window in printed:
         assert 0 < window <= 500

@@ -2,9 +2,11 @@
 
 The test nodes (graph_nodes.py) run in the test's own rclpy context, spun in a thread, or
 as a subprocess; the `ros2` command always runs as its own process over DDS on localhost.
-Each module runs on a ROS domain of its own, whose `ros2` daemon is started first and
-stopped at the end; a graph of test nodes is handed to a test once the daemon's graph holds
-all of it, so that a command answered by the daemon sees what the test started.
+Each module that reaches ROS (a test that takes `ros2`, `ros2_many`, `graph`, `ros_context`
+or `processes`) runs on a ROS domain of its own, whose `ros2` daemon is started before its
+first such test and stopped after the module; a graph of test nodes is handed to a test once
+the daemon's graph holds all of it, so that a command answered by the daemon sees what the
+test started.
 """
 
 import os
@@ -31,7 +33,7 @@ from cli_runner import start_ros2  # noqa: E402
 DAEMON_GRAPH_TIMEOUT = 30.0  # seconds for the daemon to discover a test's nodes
 
 
-@pytest.fixture(scope='module', autouse=True)
+@pytest.fixture(scope='module')
 def ros2_daemon(spare_domains):
     """A ROS domain of the module's own and its daemon, stopped at the end of the module:
     the graph its tests list exactly holds what they started (a node that another test file
@@ -109,7 +111,19 @@ def wait_for_daemon(nodes, absent=()):
 
 
 @pytest.fixture
-def ros2():
+def ros_context(ros2_daemon, ros_context):
+    """The test's rclpy context (conftest.py), on the module's domain."""
+    return ros_context
+
+
+@pytest.fixture
+def processes(ros2_daemon, processes):
+    """The test's processes (conftest.py), on the module's domain."""
+    return processes
+
+
+@pytest.fixture
+def ros2(ros2_daemon):
     """`ros2(*args)` runs the command to its end (bounded) and returns a Result."""
     def run(*args, env=None, timeout=COMMAND_TIMEOUT):
         return finish(start_ros2(*args, env=env), timeout)
@@ -117,7 +131,7 @@ def ros2():
 
 
 @pytest.fixture
-def ros2_many():
+def ros2_many(ros2_daemon):
     """`ros2_many([args, ...])` runs several commands at once: the discovery waits overlap."""
     def run(commands, env=None, timeout=COMMAND_TIMEOUT):
         processes = [start_ros2(*args, env=env) for args in commands]

@@ -28,6 +28,9 @@ from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset
 
 
+pytestmark = pytest.mark.ros  # the `compare` executable records its episodes over ROS
+
+
 SCENARIOS = ('1khz_quick', '1khz_quick_disturbed')
 PRESETS = {'Table 2': 'table2', 'Conventional SMC': 'conventional_smc',
            'Fuzzy-SMC': 'fuzzy_smc'}

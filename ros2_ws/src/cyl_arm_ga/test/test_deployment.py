@@ -79,6 +79,7 @@ def compare(*arguments, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.ros  # `compare` records its episodes over ROS
 def test_compare_deployment_end_to_end(tmp_path):
     output = tmp_path / 'report'
     result = compare('--quick', '--scenarios', '1khz_quick', '--output-dir', str(output),
@@ -112,6 +113,7 @@ def test_front_from_a_pareto_run_directory(tmp_path):
     assert np.isclose(front['presets']['fuzzy_smc']['mean_ise'], 0.5)
 
 
+@pytest.mark.ros  # the `compare` executable
 def test_compare_refuses_a_directory_that_is_not_a_pareto_run(tmp_path):
     result = compare('--deployment', str(tmp_path), '--output-dir', str(tmp_path / 'out'))
     assert result.returncode == 2

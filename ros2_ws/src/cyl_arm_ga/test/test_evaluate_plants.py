@@ -45,6 +45,7 @@ def test_a_diverging_plant_is_counted_and_left_out_of_the_means(capsys):
     assert report['mean']['ise'] is None
 
 
+@pytest.mark.ros  # a worker of sim and smc processes
 def test_over_ros_the_plants_are_the_twins(capsys):
     twin = evaluate(capsys, '--scenario', '1khz_deploy', '--preset', 'conventional_smc',
                     '--plants', '2:3')

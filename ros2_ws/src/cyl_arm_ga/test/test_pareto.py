@@ -1,5 +1,5 @@
 """Tuning for deployment (cyl_arm_ga.pareto): settings refused by name, the choice of the
-point, determinism, and what must be shown (SPEC 5.1, issue 17): the default tuning's
+point, determinism, and what must be shown (SPEC 5.1): the default tuning's
 chosen point dominates both presets on the 30 acceptance plants it never saw."""
 
 import math
@@ -70,6 +70,7 @@ def default_tuning():
     return tune_for_deployment(ParetoSettings())
 
 
+@pytest.mark.slow  # the default tuning: a search of about a minute
 def test_the_default_tuning_dominates_both_presets_on_the_acceptance_plants(default_tuning):
     assert default_tuning.success, default_tuning.message
     chosen = default_tuning.chosen_config

@@ -19,6 +19,7 @@ from cyl_arm_smc.reference import paper_reference
 from cyl_arm_smc.reference import reference_samples
 
 
+@pytest.mark.ros  # sim and smc in the realtime loop over DDS
 def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
     code = main(['--preset', 'conventional_smc', '--output-dir', str(tmp_path)])
     captured = capsys.readouterr()

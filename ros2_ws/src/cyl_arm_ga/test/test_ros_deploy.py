@@ -23,6 +23,9 @@ from cyl_arm_smc.presets import load_preset
 from cyl_arm_smc.reference import Sine
 
 
+pytestmark = pytest.mark.ros  # a worker pool of sim and smc processes
+
+
 # A gain set with a boundary layer (a/b·Δ = 0.05, λ/b = 400, φ = 0.5): a smooth command.
 SMOOTH = ControllerConfig(genes=(50.0, 1.0, 40.0, 1.0, 30.0, 1.0, 400.0, 300.0, 300.0),
                           boundary_layer=0.5)

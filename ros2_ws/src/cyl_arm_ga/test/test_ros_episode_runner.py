@@ -329,6 +329,7 @@ print(json.dumps([before, warm, loaded()]))
 '''
 
 
+@pytest.mark.slow  # a fresh interpreter loads every kernel
 def test_the_analysis_of_a_first_episode_compiles_nothing_the_pool_did_not_load_before():
     """The pool loads the analysis kernels while its workers start (load_analysis); were a
     first result to compile more, every worker would wait for it (about a second)."""

@@ -231,7 +231,7 @@ def test_plant_set_objectives_refuse_bad_boundary_layers():
             [CONVENTIONAL], boundary_layers=[0.1])
 
 
-# Issue 17's measured presets, nominal plant under deployment conditions.
+# The presets' metrics on the nominal plant under deployment conditions, as measured.
 @pytest.mark.parametrize('preset, ise, chattering', [
     ('conventional_smc', 0.518, 2.0e6),
     ('fuzzy_smc', 0.557, 1.9e6),

@@ -1,7 +1,6 @@
-"""The compiled kernels against the metrics they gave before issue 18 changed them
-(test/data/twin_reference.json, written by bench/twin_reference_metrics.py, then in tools/, at
-the commit it names): every preset on every scenario and model, and the pareto objective's
-plant-set path, to 1e-12 relative."""
+"""The compiled kernels against the reference metrics of test/data/twin_reference.json
+(written by bench/twin_reference_metrics.py at the commit it names): every preset on every
+scenario and model, and the pareto objective's plant-set path, to 1e-12 relative."""
 
 import json
 import os

@@ -1,7 +1,7 @@
 """A WorkerPool counts an attached worker ready only when the sim and the smc each say they
 see the other (sim/status, smc/status), not when its own graph shows both: on other hosts the
 worker's two nodes can find each other a DDS announcement period after the optimizer finds
-them, and a first episode would then stall at step 0 (issue 14, test_hosts under CPU hogs)."""
+them, and a first episode would then stall at step 0 (as test_hosts can under CPU load)."""
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue

@@ -1,4 +1,4 @@
-"""The `sim` node over real DDS on localhost (SPEC 6, issue 3): the executable as `ros2 run`
+"""The `sim` node over real DDS on localhost (SPEC 6): the executable as `ros2 run`
 starts it, driven by a node of the test's own context. No mocks.
 
 Shown: a lockstep episode runs exactly K steps and its JointState stream equals the core

@@ -9,6 +9,9 @@ from std_msgs.msg import String
 from cyl_arm_sim.spin import run_node
 
 
+pytestmark = pytest.mark.ros  # nodes in rclpy's default context
+
+
 def test_a_stop_while_the_node_is_being_made_ends_quietly():
     def make_node():
         node = rclpy.create_node('spin_test_stopped')

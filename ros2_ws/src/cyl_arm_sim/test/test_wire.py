@@ -21,6 +21,9 @@ from cyl_arm_sim.wire import pack_float64_array
 from cyl_arm_sim.wire import unpack_float64_array
 
 
+pytestmark = pytest.mark.ros  # messages received over real DDS
+
+
 NAMES = ['theta1', 'q2', 'q3']
 POSITION = (0.1, -2.5e-300, math.pi)
 VELOCITY = (-0.0, 1e300, 7.0)

@@ -1,4 +1,4 @@
-"""The `smc` node with the real `sim` node over real DDS on localhost (SPEC 6, issue 4). No
+"""The `smc` node with the real `sim` node over real DDS on localhost (SPEC 6). No
 mocks: both executables run as `ros2 run` starts them.
 
 Shown: a lockstep episode of a shipped preset (loaded with --params-file) is the core loop's
