@@ -121,7 +121,7 @@ def measure(batches, batch_size=10):
                     hits[mode].append(share)
                     seconds[mode].append(per_command)
             rows.append(stats.figure(
-                f'{name} --no-daemon: share printing the whole graph', 'share',
+                f'{name} --no-daemon: share of complete answers', 'share',
                 hits['no daemon'], f'{name} through the daemon: share', hits['daemon'],
                 ratios=[n / d if d else float('nan')
                         for n, d in zip(hits['no daemon'], hits['daemon'])],

@@ -15,7 +15,12 @@ import pytest
 
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-LIMITS = {'TEST_HANG_LIMIT': '3', 'SESSION_HANG_GRACE': '3'}
+HANG_LIMIT = '3'  # s
+# The grace after a hung test's failure: for the session to go on, room for the failure's
+# report on a loaded machine (the session goes on at once, it never waits this out); for a
+# test that will not end, short (the session ends when it runs out)
+GRACE_TO_GO_ON = '60'  # s
+GRACE_TO_END = '3'  # s
 SESSION_TIMEOUT = 120.0  # s: far beyond the limits above and a session's start
 
 HUNG_READ = '''
@@ -43,13 +48,14 @@ SWALLOWED = '''
 '''
 
 
-def run_session(tmp_path, source):
+def run_session(tmp_path, source, grace):
     (tmp_path / 'test_case.py').write_text(textwrap.dedent(source))
     return subprocess.run(
         [sys.executable, '-m', 'pytest', '-p', 'conftest', '-p', 'no:cacheprovider',
          '-n', '0', '--basetemp', str(tmp_path / 'base'), 'test_case.py'],
         cwd=tmp_path, capture_output=True, text=True, timeout=SESSION_TIMEOUT,
-        env=dict(os.environ, PYTHONPATH=str(REPO), **LIMITS))
+        env=dict(os.environ, PYTHONPATH=str(REPO), TEST_HANG_LIMIT=HANG_LIMIT,
+                 SESSION_HANG_GRACE=grace))
 
 
 def running(pid):
@@ -71,7 +77,7 @@ def child_pid(tmp_path):
 
 
 def test_a_hung_test_fails_with_its_stack_and_the_session_goes_on(tmp_path, child_pid):
-    session = run_session(tmp_path, HUNG_READ)
+    session = run_session(tmp_path, HUNG_READ, GRACE_TO_GO_ON)
     assert session.returncode == 1, session
     assert '1 failed, 1 passed' in session.stdout, session.stdout
     assert 'still running after 3 s, hung' in session.stdout, session.stdout
@@ -81,7 +87,7 @@ def test_a_hung_test_fails_with_its_stack_and_the_session_goes_on(tmp_path, chil
 
 
 def test_a_test_that_will_not_end_ends_the_session_and_its_processes(tmp_path, child_pid):
-    session = run_session(tmp_path, SWALLOWED)
+    session = run_session(tmp_path, SWALLOWED, GRACE_TO_END)
     assert session.returncode == 1, session
     assert 'test_that_swallows_its_failure: hung beyond its failure' in session.stderr, session
     assert 'in test_that_swallows_its_failure' in session.stderr, session.stderr

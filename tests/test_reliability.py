@@ -349,19 +349,31 @@ CHEAP = {'scenario': '1khz_quick', 'population_size': '4', 'max_generations': '0
          'verify': 'none', 'record': 'none'}
 
 
+REFUSALS_AT_ONCE = 4  # optimizers starting together: two a core, not a storm of them
+REFUSAL_TIMEOUT = 120.0  # s: a refusal takes about a second
+
+
 def test_every_bad_optimizer_parameter_exits_2_naming_it(processes, tmp_path):
-    started = {}
-    for i, bad in enumerate(BAD_PARAMETERS):
-        name = bad.split(':=')[0]
-        cheap = [f'{k}:={v}' for k, v in CHEAP.items() if k != name]
-        started[bad] = (name, tmp_path / f'run{i}', processes.start(
-            optimizer_command(tmp_path / f'run{i}', bad, *cheap), stdin=subprocess.DEVNULL))
     wrong = []
-    for bad, (name, output, process) in started.items():
-        text, _ = process.communicate(timeout=180)
-        named = re.search(rf'^optimizer: .*\b{name}\b', text, re.MULTILINE)
-        if process.returncode != 2 or not named or 'Traceback' in text or output.exists():
-            wrong.append(f'{bad}: exit {process.returncode}\n{text}')
+    for first in range(0, len(BAD_PARAMETERS), REFUSALS_AT_ONCE):
+        started = {}
+        for i, bad in enumerate(BAD_PARAMETERS[first:first + REFUSALS_AT_ONCE], first):
+            name = bad.split(':=')[0]
+            cheap = [f'{k}:={v}' for k, v in CHEAP.items() if k != name]
+            started[bad] = (name, tmp_path / f'run{i}', processes.start(
+                optimizer_command(tmp_path / f'run{i}', bad, *cheap),
+                stdin=subprocess.DEVNULL))
+        for bad, (name, output, process) in started.items():
+            try:
+                text, _ = process.communicate(timeout=REFUSAL_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                processes.stop(process)
+                text, _ = process.communicate()
+                wrong.append(f'{bad}: still running after {REFUSAL_TIMEOUT:g} s\n{text}')
+                continue
+            named = re.search(rf'^optimizer: .*\b{name}\b', text, re.MULTILINE)
+            if process.returncode != 2 or not named or 'Traceback' in text or output.exists():
+                wrong.append(f'{bad}: exit {process.returncode}\n{text}')
     assert not wrong, '\n'.join(wrong)
 
 

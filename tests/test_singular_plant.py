@@ -1,4 +1,4 @@
-"""The printed model's singular inertia met for real, over ROS and on the twin (issues 9, 16).
+"""The printed model's singular inertia met for real, over ROS and on the twin.
 
 Model `paper` (SPEC 1.2) is singular on the paper's own reference: every episode on it ends as
 diverged with the reason `singular_inertia`. Shown with the executables as a user runs them:
@@ -18,26 +18,39 @@ RUN_TIMEOUT = 300.0  # s: seconds alone, minutes on a loaded machine
 DIVERGENCE_KEYS = ('diverged', 'reason', 'diverged_at', 'steps')
 
 
-def evaluate(*arguments):
-    completed = subprocess.run([executable('cyl_arm_ga', 'evaluate'), *arguments],
-                               capture_output=True, text=True, timeout=RUN_TIMEOUT,
-                               stdin=subprocess.DEVNULL)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
-    return json.loads(completed.stdout)
+def start_evaluate(processes, *arguments):
+    return processes.start([executable('cyl_arm_ga', 'evaluate'), *arguments],
+                           stdin=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
-def test_evaluate_on_the_printed_model_diverges_at_the_same_time_over_ros_and_on_the_twin():
-    for preset in ('conventional_smc', 'table2'):
-        arguments = ('--scenario', 'paper', '--model', 'paper', '--preset', preset)
-        twin = evaluate(*arguments, '--backend', 'twin')
-        ros = evaluate(*arguments, '--backend', 'ros')  # one after the other: one namespace
+def report_of(process):
+    stdout, stderr = process.communicate(timeout=RUN_TIMEOUT)
+    assert process.returncode == 0, stdout + stderr
+    return json.loads(stdout)
+
+
+PRINTED_MODEL = ('--scenario', 'paper', '--model', 'paper')
+PRESETS = ('conventional_smc', 'table2')
+
+
+def test_evaluate_on_the_printed_model_diverges_at_the_same_time_over_ros_and_on_the_twin(
+        processes):
+    # the twin's reports run beside the ROS ones, which run one after the other (one namespace)
+    twins = [start_evaluate(processes, *PRINTED_MODEL, '--preset', preset, '--backend', 'twin')
+             for preset in PRESETS]
+    default_model = start_evaluate(processes, '--scenario', '1khz_quick',
+                                   '--preset', 'conventional_smc')
+    for preset, twin_process in zip(PRESETS, twins):
+        ros = report_of(start_evaluate(processes, *PRINTED_MODEL, '--preset', preset,
+                                       '--backend', 'ros'))
+        twin = report_of(twin_process)
         for report in (twin, ros):
             assert report['model'] == 'paper' and report['fitness'] == 1e6, report
             assert report['diverged'] is True and report['reason'] == 'singular_inertia'
             assert 0.0 < report['diverged_at'] < 2.0
         assert {k: ros[k] for k in DIVERGENCE_KEYS} == {k: twin[k] for k in DIVERGENCE_KEYS}
     # the same presets on the default model run the whole episode, timed per step too
-    report = evaluate('--scenario', '1khz_quick', '--preset', 'conventional_smc')
+    report = report_of(default_model)
     assert report['diverged'] is False and report['steps'] == 250
     assert report['step_us'] == report['wall_time_s'] / 250 * 1e6 > 0
 
