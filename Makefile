@@ -36,9 +36,13 @@ test-fast: setup
 bench: setup
 	@$(ROS) python bench/run.py $(BENCH_ARGS)
 
-# `make soak`: a long evaluation:=ros run on two workers, memory and episodes checked
+# `make soak`: a long evaluation:=ros run on two workers (memory flat, no episode lost), then
+# every worker process killed and stopped mid-episode (the suite takes one of each failure
+# on each worker layout)
 soak: setup
 	@$(ROS) python bench/soak.py $(SOAK_ARGS)
+	@$(ROS) CYL_ARM_SOAK=1 python -m pytest -n $(TEST_WORKERS) --durations=15 \
+		tests/test_reliability.py -k killed_or_hung
 
 clean:
 	rm -rf .venv ros2_ws/build ros2_ws/install ros2_ws/log

@@ -151,9 +151,18 @@ def reference(tmp_path_factory):
 
 
 # -- a worker killed or hung mid-episode ---------------------------------------------------
-# pair: a composed worker (the default), sim and smc: one of a worker's two processes
-@pytest.mark.parametrize('node', ['pair', 'sim', 'smc'])
-@pytest.mark.parametrize('signum', [signal.SIGKILL, signal.SIGSTOP], ids=['SIGKILL', 'SIGSTOP'])
+# pair: a composed worker (the default), sim and smc: one of a worker's two processes. Each
+# failure (a process that exits, a worker that stalls) on each layout; `make soak` runs each
+# signal on each of the three processes (CYL_ARM_SOAK=1).
+FAULTS = [('pair', signal.SIGKILL), ('pair', signal.SIGSTOP), ('sim', signal.SIGKILL),
+          ('smc', signal.SIGSTOP)]
+if os.environ.get('CYL_ARM_SOAK'):
+    FAULTS = [(node, signum) for node in ('pair', 'sim', 'smc')
+              for signum in (signal.SIGKILL, signal.SIGSTOP)]
+
+
+@pytest.mark.parametrize('node, signum', FAULTS,
+                         ids=[f'{signum.name}-{node}' for node, signum in FAULTS])
 def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
         processes, tmp_path, wait_until, reference, node, signum):
     namespace = f'/rel_{node}_{signum.name.lower()}'
