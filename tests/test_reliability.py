@@ -358,31 +358,60 @@ CHEAP = {'scenario': '1khz_quick', 'population_size': '4', 'max_generations': '0
          'verify': 'none', 'record': 'none'}
 
 
-REFUSALS_AT_ONCE = 4  # optimizers starting together: two a core, not a storm of them
-REFUSAL_TIMEOUT = 120.0  # s: a refusal takes about a second
+def refusal_of(bad, output_dir):
+    """The SettingsError the optimizer node gives for `-p bad` (and CHEAP), parsed from the
+    command line as the executable's are; None if it takes the settings."""
+    from cyl_arm_ga.optimizer_node import OptimizerNode
+    from cyl_arm_ga.optimizer_node import SettingsError
+    name = bad.split(':=')[0]
+    arguments = ['--ros-args', '-p', f'output_dir:={output_dir}', '-p', bad]
+    for key, value in CHEAP.items():
+        if key != name:
+            arguments += ['-p', f'{key}:={value}']
+    context = rclpy.Context()
+    rclpy.init(args=arguments, context=context)
+    node = None
+    try:
+        node = OptimizerNode(context=context)
+        node.settings()
+    except SettingsError as error:
+        return str(error)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return None
 
 
-def test_every_bad_optimizer_parameter_exits_2_naming_it(processes, tmp_path):
+def test_every_bad_optimizer_parameter_is_refused_naming_it(tmp_path):
     wrong = []
-    for first in range(0, len(BAD_PARAMETERS), REFUSALS_AT_ONCE):
-        started = {}
-        for i, bad in enumerate(BAD_PARAMETERS[first:first + REFUSALS_AT_ONCE], first):
-            name = bad.split(':=')[0]
-            cheap = [f'{k}:={v}' for k, v in CHEAP.items() if k != name]
-            started[bad] = (name, tmp_path / f'run{i}', processes.start(
-                optimizer_command(tmp_path / f'run{i}', bad, *cheap),
-                stdin=subprocess.DEVNULL))
-        for bad, (name, output, process) in started.items():
-            try:
-                text, _ = process.communicate(timeout=REFUSAL_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                processes.stop(process)
-                text, _ = process.communicate()
-                wrong.append(f'{bad}: still running after {REFUSAL_TIMEOUT:g} s\n{text}')
-                continue
-            named = re.search(rf'^optimizer: .*\b{name}\b', text, re.MULTILINE)
-            if process.returncode != 2 or not named or 'Traceback' in text or output.exists():
-                wrong.append(f'{bad}: exit {process.returncode}\n{text}')
+    for i, bad in enumerate(BAD_PARAMETERS):
+        name = bad.split(':=')[0]
+        reason = refusal_of(bad, tmp_path / f'run{i}')
+        if reason is None or not re.search(rf'\b{name}\b', reason):
+            wrong.append(f'{bad}: {reason}')
+    assert not wrong, '\n'.join(wrong)
+    assert not list(tmp_path.iterdir()), 'a refused run made its output directory'
+
+
+# Each path of a refusal as the executable gives it: a type refused when the parameter is
+# declared, a value refused by the settings' validation, a parameter given no value.
+REFUSED_BY_THE_EXECUTABLE = ['spawn_workers:=3', 'crossover_fraction:=.nan', 'seed:=[]']
+
+
+def test_a_bad_optimizer_parameter_exits_2_naming_it(processes, tmp_path):
+    started = {}
+    for i, bad in enumerate(REFUSED_BY_THE_EXECUTABLE):
+        name = bad.split(':=')[0]
+        cheap = [f'{k}:={v}' for k, v in CHEAP.items() if k != name]
+        started[bad] = (name, tmp_path / f'run{i}', processes.start(
+            optimizer_command(tmp_path / f'run{i}', bad, *cheap), stdin=subprocess.DEVNULL))
+    wrong = []
+    for bad, (name, output, process) in started.items():
+        text, _ = process.communicate(timeout=120)
+        named = re.search(rf'^optimizer: .*\b{name}\b', text, re.MULTILINE)
+        if process.returncode != 2 or not named or 'Traceback' in text or output.exists():
+            wrong.append(f'{bad}: exit {process.returncode}\n{text}')
     assert not wrong, '\n'.join(wrong)
 
 
