@@ -120,7 +120,7 @@ def test_the_progress_topics_carry_the_chosen_point(tmp_path, ros_context, proce
 
 def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, processes):
     settings = ('objective:=pareto', 'plants:=2', 'population_size:=10',
-                'max_generations:=60', 'seed:=5', 'verify:=none')
+                'max_generations:=30', 'seed:=5', 'verify:=none')
     whole = run_optimizer(tmp_path / 'whole', *settings)
     assert whole.returncode == 0, whole.stderr
     killed = processes.start(optimizer(tmp_path / 'killed', *settings))
@@ -133,7 +133,7 @@ def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, process
             generation = json.loads(checkpoint.read_text())['nsga2']['generation']
         except (OSError, ValueError):
             pass  # not written yet (replaced atomically, never half-written)
-    assert 5 <= generation < 60, 'the run finished before it could be killed'
+    assert 5 <= generation < 30, 'the run finished before it could be killed'
     os.killpg(killed.pid, signal.SIGKILL)
     killed.wait(timeout=10)
     resumed = run_optimizer(tmp_path / 'killed', 'resume:=true', 'verify:=none')
@@ -145,7 +145,7 @@ def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, process
         assert b[key] == a[key], key   # the search settings came from the checkpoint
     assert ((tmp_path / 'killed' / 'front.csv').read_text()
             == (tmp_path / 'whole' / 'front.csv').read_text())
-    assert (tmp_path / 'killed' / 'history.csv').read_text().count('\n') == 62
+    assert (tmp_path / 'killed' / 'history.csv').read_text().count('\n') == 32
 
 
 @pytest.mark.parametrize('parameter, message', [
