@@ -2,6 +2,7 @@
 
 import os
 import signal
+import threading
 
 import pytest
 
@@ -20,7 +21,10 @@ class CallbackExecutor:
 
     def spin_once(self, timeout_sec=None):
         if self.signum is not None:
-            os.kill(os.getpid(), self.signum)  # its handler runs before the next line
+            # To this thread, which blocks it while it spins: it is delivered when the
+            # guard unblocks it (a signal to the process could go to another of its threads,
+            # e.g. pytest-xdist's, and reach Python's handler at any later time)
+            signal.pthread_kill(threading.main_thread().ident, self.signum)
         self.callbacks_finished += 1
 
     def add_node(self, node):
@@ -51,7 +55,9 @@ def test_a_signal_inside_spin_once_stops_the_run_after_the_callback_ends(signals
 
 def test_a_signal_outside_spin_once_stops_the_run_where_it_is(signals):
     with pytest.raises(Stop, match='SIGTERM'):
-        os.kill(os.getpid(), signal.SIGTERM)
+        # to this thread: handled before the next line (to the process, it could be
+        # another thread's to take, and come later)
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
         signal.raise_signal(signal.SIGINT)  # not reached: the stop came before
     assert signals.pending is None
 
