@@ -117,6 +117,7 @@ ROS_FIXTURES = {'processes', 'module_processes', 'ros_context', 'spare_domains',
                 'output_lines', 'graph', 'ros2', 'ros2_many'}
 
 
+@pytest.hookimpl(tryfirst=True)  # before `-m` selects by the marks
 def pytest_collection_modifyitems(config, items):
     """Mark `ros` every test that needs ROS processes or a DDS graph: the system tests of
     tests/, those that take one of the fixtures that start or reach them (ROS_FIXTURES), and

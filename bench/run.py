@@ -1,7 +1,7 @@
 """`make bench`: how fast and how good, each figure against a baseline measured in this run.
 
-    python bench/run.py              # the full benchmark (~25 min on 2 cores)
-    python bench/run.py --quick      # fewer repeats and smaller budgets (~3 min)
+    python bench/run.py              # the full benchmark (~30 min on 2 cores)
+    python bench/run.py --quick      # fewer repeats and smaller budgets (~5 min)
     python bench/run.py --only twin,ga
     python bench/run.py --table      # only rewrite bench/README.md's table from the results
 
