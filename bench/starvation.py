@@ -1,4 +1,4 @@
-"""Figure 7: how much CPU starvation the realtime loop survives.
+"""Figure 8: how much CPU starvation the realtime loop survives.
 
 `realtime_check` (the sim in realtime mode with the 1khz_deploy plant and actuator limits,
 the smc with a gain file, both as a user starts them) runs with the deployment gains of
@@ -69,7 +69,7 @@ def row(label, hogs, check):
 
 
 def measure(hog_counts=HOGS):
-    """Figure 7's rows, one per gain source and hog count."""
+    """Figure 8's rows, one per gain source and hog count."""
     rows = []
     for hogs in hog_counts:
         started = [stats.start_process([sys.executable, '-c', HOG]) for _ in range(hogs)]

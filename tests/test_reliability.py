@@ -1,4 +1,4 @@
-"""Faults and bad input injected for real into the optimizer over ROS (issue 9).
+"""Faults and bad input injected for real into the optimizer over ROS.
 
 Real processes, real signals, real namespaces: a worker's `sim` or `smc` is killed or stopped
 mid-episode, the optimizer itself is killed, interrupted or runs out of disk, and every
@@ -158,9 +158,18 @@ def reference(tmp_path_factory):
 
 
 # -- a worker killed or hung mid-episode ---------------------------------------------------
-# pair: a composed worker (the default), sim and smc: one of a worker's two processes
-@pytest.mark.parametrize('node', ['pair', 'sim', 'smc'])
-@pytest.mark.parametrize('signum', [signal.SIGKILL, signal.SIGSTOP], ids=['SIGKILL', 'SIGSTOP'])
+# pair: a composed worker (the default), sim and smc: one of a worker's two processes. Each
+# failure (a process that exits, a worker that stalls) on each layout; `make soak` runs each
+# signal on each of the three processes (CYL_ARM_SOAK=1).
+FAULTS = [('pair', signal.SIGKILL), ('pair', signal.SIGSTOP), ('sim', signal.SIGKILL),
+          ('smc', signal.SIGSTOP)]
+if os.environ.get('CYL_ARM_SOAK'):
+    FAULTS = [(node, signum) for node in ('pair', 'sim', 'smc')
+              for signum in (signal.SIGKILL, signal.SIGSTOP)]
+
+
+@pytest.mark.parametrize('node, signum', FAULTS,
+                         ids=[f'{signum.name}-{node}' for node, signum in FAULTS])
 def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
         processes, tmp_path, wait_until, reference, node, signum):
     namespace = f'/rel_{node}_{signum.name.lower()}'
@@ -356,16 +365,57 @@ CHEAP = {'scenario': '1khz_quick', 'population_size': '4', 'max_generations': '0
          'verify': 'none', 'record': 'none'}
 
 
-def test_every_bad_optimizer_parameter_exits_2_naming_it(processes, tmp_path):
-    started = {}
+def refusal_of(bad, output_dir):
+    """The SettingsError the optimizer node gives for `-p bad` (and CHEAP), parsed from the
+    command line as the executable's are; None if it takes the settings."""
+    from cyl_arm_ga.optimizer_node import OptimizerNode
+    from cyl_arm_ga.optimizer_node import SettingsError
+    name = bad.split(':=')[0]
+    arguments = ['--ros-args', '-p', f'output_dir:={output_dir}', '-p', bad]
+    for key, value in CHEAP.items():
+        if key != name:
+            arguments += ['-p', f'{key}:={value}']
+    context = rclpy.Context()
+    rclpy.init(args=arguments, context=context)
+    node = None
+    try:
+        node = OptimizerNode(context=context)
+        node.settings()
+    except SettingsError as error:
+        return str(error)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return None
+
+
+def test_every_bad_optimizer_parameter_is_refused_naming_it(tmp_path):
+    wrong = []
     for i, bad in enumerate(BAD_PARAMETERS):
+        name = bad.split(':=')[0]
+        reason = refusal_of(bad, tmp_path / f'run{i}')
+        if reason is None or not re.search(rf'\b{name}\b', reason):
+            wrong.append(f'{bad}: {reason}')
+    assert not wrong, '\n'.join(wrong)
+    assert not list(tmp_path.iterdir()), 'a refused run made its output directory'
+
+
+# Each path of a refusal as the executable gives it: a type refused when the parameter is
+# declared, a value refused by the settings' validation, a parameter given no value.
+REFUSED_BY_THE_EXECUTABLE = ['spawn_workers:=3', 'crossover_fraction:=.nan', 'seed:=[]']
+
+
+def test_a_bad_optimizer_parameter_exits_2_naming_it(processes, tmp_path):
+    started = {}
+    for i, bad in enumerate(REFUSED_BY_THE_EXECUTABLE):
         name = bad.split(':=')[0]
         cheap = [f'{k}:={v}' for k, v in CHEAP.items() if k != name]
         started[bad] = (name, tmp_path / f'run{i}', processes.start(
             optimizer_command(tmp_path / f'run{i}', bad, *cheap), stdin=subprocess.DEVNULL))
     wrong = []
     for bad, (name, output, process) in started.items():
-        text, _ = process.communicate(timeout=180)
+        text, _ = process.communicate(timeout=120)
         named = re.search(rf'^optimizer: .*\b{name}\b', text, re.MULTILINE)
         if process.returncode != 2 or not named or 'Traceback' in text or output.exists():
             wrong.append(f'{bad}: exit {process.returncode}\n{text}')
