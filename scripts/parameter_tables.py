@@ -27,6 +27,8 @@ PAGE = os.path.join(ROOT, 'docs', 'reference', 'nodes.md')
 NODES = {
     'sim': ('cyl_arm_sim.sim_node', 'SimNode'),
     'smc': ('cyl_arm_smc.smc_node', 'SmcNode'),
+    'smc_managed': ('cyl_arm_smc.managed_smc_node', 'ManagedSmcNode'),
+    'arm_view': ('cyl_arm_sim.arm_view_node', 'ArmViewNode'),
     'optimizer': ('cyl_arm_ga.optimizer_node', 'OptimizerNode'),
 }
 # Declared by rclpy itself on every node, not by the project.

@@ -65,6 +65,8 @@ def make_targets():
 
 # The executables whose `--ros-args -p` go to nodes, and to which.
 NODES_OF_EXECUTABLE = {('cyl_arm_sim', 'sim'): ('sim',), ('cyl_arm_smc', 'smc'): ('smc',),
+                       ('cyl_arm_smc', 'smc_managed'): ('smc_managed',),
+                       ('cyl_arm_sim', 'arm_view'): ('arm_view',),
                        ('cyl_arm_ga', 'optimizer'): ('optimizer',),
                        ('cyl_arm_ga', 'pair'): ('sim', 'smc')}
 # `worker` reads `-p scenario:=NAME` itself, for the sim it starts.
