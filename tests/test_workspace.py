@@ -14,7 +14,8 @@ import pytest
 
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PACKAGES = {'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim'}, 'cyl_arm_smc': {'smc'},
+PACKAGES = {'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim', 'arm_view'},
+            'cyl_arm_smc': {'smc', 'smc_managed'},
             'cyl_arm_ga': {'optimizer', 'evaluate', 'compare', 'realtime_check',
                            'worker', 'pair'}}
 
