@@ -238,6 +238,20 @@ def test_param_set_refused_keeps_the_old_value(live_system):
     assert ros2('param', 'get', f'{NS}/smc', 'c2').stdout.strip() == 'Double value is: 1.0'
 
 
+def test_param_describe_shows_the_gain_range_rclpy_enforces(live_system):
+    described = ros2('param', 'describe', f'{NS}/smc', 'c1')
+    assert described.stdout == (
+        'Parameter name: c1\n'
+        '  Type: double\n'
+        '  Description: Joint 1 a, weight of e (>= 0)\n'
+        '  Constraints:\n'
+        '    Min value: 0.0\n'
+        '    Max value: 1000000.0\n'), described
+    refused = ros2('param', 'set', f'{NS}/smc', 'c1', '2000000.0')  # above the maximum
+    assert 'Setting parameter failed' in refused.stderr and 'c1' in refused.stderr, refused
+    assert ros2('param', 'get', f'{NS}/smc', 'c1').stdout == 'Double value is: 20.0\n'
+
+
 def test_param_dump_loads_back_with_params_file(live_system, tmp_path, processes):
     result = ros2('param', 'set', f'{NS}/smc', 'lambda1', '42.5')
     assert result.stdout == 'Set parameter successful\n', result
