@@ -26,7 +26,7 @@ from cyl_arm_ga.run_start import start_run
 from cyl_arm_smc.laws import GENE_NAMES
 
 
-# Every result.json holds these keys, whatever its objective (the README's "result.json").
+# Every result.json holds these keys, whatever its objective (docs/reference/run-directory.md).
 RESULT_KEYS = {
     'objective': str, 'success': bool, 'message': str, 'stop_reason': str,
     'best_fitness': (float, type(None)), 'best_genes': (dict, type(None)),
