@@ -43,6 +43,7 @@ from cyl_arm_sim.interface import ARM_MARKERS
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import SMC_REFERENCE
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
+from cyl_arm_sim.interface import stamp_in_label
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
@@ -103,8 +104,9 @@ class Arm:
     """The arm's driver: publishes its state, steps its model on the command that follows.
 
     After start(), state k is published with stamp `origin_ns + k·Δ` (system clock); the
-    next command received is applied (in ARM_JOINTS order), the model advances one period,
-    and state k + 1 is published, until the episode's last state. `commands` holds every
+    command that answers it (its layout label names the stamp, as the lockstep sim reads it)
+    is applied (in ARM_JOINTS order), the model advances one period, and state k + 1 is
+    published, until the episode's last state. `commands` holds every
     command received with the monotonic time it arrived.
     """
 
@@ -171,6 +173,10 @@ class Arm:
         with self._lock:
             self.commands.append((time.monotonic(), list(msg.data), label))
             if self.sim is None or self.done.is_set():
+                return
+            if stamp_in_label(label) != self.origin_ns + self.sim.stamp_ns:
+                # not the answer to this state: the watchdog's zero command, which a starved
+                # machine can let fire before the state arrives; recorded, not stepped on
                 return
             status = self.sim.step(list(msg.data))  # ARM_JOINTS order, as the smc's joints
             if status != 'diverged':
