@@ -40,6 +40,7 @@ from cyl_arm_ga.realtime_check import analyse
 from cyl_arm_ga.realtime_check import twin_prediction
 from cyl_arm_ga.workers import executable
 from cyl_arm_sim.interface import ARM_MARKERS
+from cyl_arm_sim.interface import is_stop_label
 from cyl_arm_sim.interface import JOINT_STATES
 from cyl_arm_sim.interface import SMC_REFERENCE
 from cyl_arm_sim.interface import SMC_TRACKING_ERROR
@@ -235,7 +236,7 @@ def test_the_smc_tracks_an_arm_of_other_names_and_clock_then_stops_it(
         (stopped_at, _, label), *_ = zeros_after(arm, silent_from)
         print(f'zero effort {stopped_at - silent_from:.3f} s after the last state '
               f'(state_timeout {STATE_TIMEOUT} s)')
-        assert label.endswith('@stop')
+        assert is_stop_label(label)
     finally:
         arm.close()
 
@@ -295,7 +296,7 @@ def test_the_managed_smc_commands_between_activate_and_deactivate(
         assert arm.done.wait(EPISODE_TIMEOUT), (
             f'the episode did not end: {len(arm.stamps)} states answered')
         # the first answer is the episode's first state's: the inactive one went unanswered
-        answers = [label for _, _, label in arm.commands if not label.endswith('@stop')]
+        answers = [label for _, _, label in arm.commands if not is_stop_label(label)]
         assert answers[0] == f"{','.join(ARM_JOINTS)}@{arm.origin_ns}", answers[:2]
         short = dataclasses.replace(SCENARIO, duration=0.5)
         ise, twin_ise = ise_ratio(arm, tuned_gains, short)

@@ -26,6 +26,7 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from cyl_arm_sim.interface import stop_label
 from cyl_arm_sim.model import PlantParams
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import new_state
@@ -160,7 +161,7 @@ def test_the_watchdog_publishes_zero_effort_once_and_resumes(arm):
     arm.send_until_answered(arm_state(SYSTEM_CLOCK_NS, [0.0] * 3, [0.0] * 3), smc)
 
     def stops():
-        return [c for c in arm.commands if label(c) == f"{','.join(ARM_JOINTS)}@stop"]
+        return [c for c in arm.commands if label(c) == stop_label(ARM_JOINTS)]
     arm.spin_until(lambda: stops(), REPLY_TIMEOUT, 'the zero effort after state_timeout', smc)
     assert list(stops()[0].data) == [0.0, 0.0, 0.0]
     arm.spin_until(lambda: any('no joint state for' in w for w in arm.warnings),
