@@ -148,6 +148,69 @@ def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, process
     assert (tmp_path / 'killed' / 'history.csv').read_text().count('\n') == 32
 
 
+def assert_close(a, b, what):
+    assert a == pytest.approx(b, rel=1e-9, abs=0.0), what
+
+
+def assert_same_point(over_ros, in_process, what):
+    assert set(over_ros['genes']) == set(PARETO_GENE_NAMES), what
+    for name in PARETO_GENE_NAMES:
+        assert_close(over_ros['genes'][name], in_process['genes'][name], f'{what}: {name}')
+    for key in ('mean_ise', 'mean_chattering'):
+        assert_close(over_ros[key], in_process[key], f'{what}: {key}')
+
+
+ROS_BUDGET = ('objective:=pareto', 'scenario:=1khz_quick', 'plants:=2', 'population_size:=4',
+              'max_generations:=1', 'seed:=3')
+
+
+@pytest.fixture(scope='module')
+def twin_result(tmp_path_factory):
+    """result.json of the ROS_BUDGET run on the twin."""
+    output = tmp_path_factory.mktemp('pareto_twin') / 'run'
+    completed = run_optimizer(output, *ROS_BUDGET, 'verify:=none')
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    return json.loads((output / 'result.json').read_text())
+
+
+def assert_equals_the_twin_run(output, twin):
+    """result.json in `output`: the twin run's front and chosen point, to 1e-9 relative."""
+    result = json.loads((output / 'result.json').read_text())
+    assert (result['evaluation'], twin['evaluation']) == ('ros', 'twin')
+    assert result['episodes'] == 16
+    assert result['chosen'] is not None, 'no gain set stayed bounded on both plants'
+    assert_same_point(result['chosen'], twin['chosen'], 'chosen')
+    assert result['chosen']['limit_met'] == twin['chosen']['limit_met']
+    assert len(result['front']) == len(twin['front'])
+    for k, (p, q) in enumerate(zip(result['front'], twin['front'])):
+        assert_same_point(p, q, f'front point {k}')
+        assert p['diverged_plants'] == q['diverged_plants']
+    (check,) = result['verification']
+    assert check['max_relative_difference'] <= 1e-9
+
+
+def test_a_pareto_run_on_two_spawned_workers_equals_the_twin_run(tmp_path, twin_result):
+    """Every (gain set, plant) pair an episode on one of two spawned workers."""
+    completed = run_optimizer(tmp_path / 'ros', *ROS_BUDGET, 'evaluation:=ros', 'workers:=2')
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert len(list((tmp_path / 'ros').glob('*_pair.log'))) == 2
+    assert_equals_the_twin_run(tmp_path / 'ros', twin_result)
+
+
+def test_a_pareto_run_on_an_attached_worker_equals_the_twin_run(tmp_path, twin_result,
+                                                                processes):
+    """The plant set's episodes and the verification on a worker started by someone else."""
+    namespace = f'/pareto_attached_{os.getpid()}'
+    processes.start([executable('cyl_arm_ga', 'pair'), '--ros-args', '-r',
+                     f'__ns:={namespace}', '-p', 'scenario:=1khz_quick', '-p',
+                     'mode:=lockstep', '-p', 'autostart:=false'])
+    completed = run_optimizer(tmp_path / 'ros', *ROS_BUDGET, 'evaluation:=ros',
+                              'spawn_workers:=false', f"worker_namespaces:=['{namespace}']")
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert not list((tmp_path / 'ros').glob('*.log')), 'the run spawned workers of its own'
+    assert_equals_the_twin_run(tmp_path / 'ros', twin_result)
+
+
 @pytest.mark.parametrize('parameter, message', [
     ('objective:=fastest', "parameter objective: one of 'ise'"),
     ('plants:=0', 'parameter plants: an integer >= 1'),
@@ -155,7 +218,7 @@ def test_killed_pareto_run_resumes_to_the_uninterrupted_result(tmp_path, process
     ('chattering_limit:=-5.0', 'parameter chattering_limit: a number >= 0'),
     ('chattering_limit:=.nan', 'parameter chattering_limit: a number >= 0'),
     ('chattering_limit:=lots', 'parameter chattering_limit: a number >= 0'),
-    ('evaluation:=ros', 'parameter evaluation'),
+    ('law:=fuzzy_smc', 'parameter law'),
 ])
 def test_bad_pareto_settings_exit_2_naming_the_parameter(tmp_path, parameter, message):
     result = run_optimizer(tmp_path / 'bad', 'objective:=pareto', parameter, timeout=60)

@@ -24,12 +24,13 @@ import numpy as np
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga import NSGA2
 from cyl_arm_ga.ga import NSGA2Options
+from cyl_arm_ga.problems import config_of
+from cyl_arm_ga.problems import PlantSetProblem
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
-from cyl_arm_smc.presets import load_preset
 
 
 PARETO_GENE_NAMES = (*GENE_NAMES, 'boundary_layer')
@@ -91,56 +92,6 @@ class ParetoSettings:
             raise ValueError(f'NSGA-II settings: {error}') from None
 
 
-def config_of(genes, scenario):
-    """The smc ControllerConfig of ten genes (nine gains and φ) in `scenario`."""
-    genes = [float(v) for v in genes]
-    return ControllerConfig(genes=tuple(genes[:9]), law='smc', boundary_layer=genes[9],
-                            torque_limit=scenario.torque_limit)
-
-
-@dataclass
-class Evaluation:
-    """Objectives (n, 2), violation (n,) (plants diverged on) and the per-plant arrays
-    (n, P); `status` holds the integrator's status codes (cyl_arm_sim.integrator)."""
-
-    objectives: np.ndarray
-    violation: np.ndarray
-    ise: np.ndarray
-    chattering: np.ndarray
-    diverged: np.ndarray
-    status: np.ndarray
-
-
-class PlantSetProblem:
-    """The two objectives of SPEC 5.1 on a plant set, evaluated on the twin (in parallel
-    over individuals and plants)."""
-
-    def __init__(self, scenario, plants, plant_seed):
-        self.scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
-        self.plants = plant_set(plant_seed, plants, base=self.scenario.plant_params())
-        # the spec of every episode; the boundary layer is each individual's tenth gene
-        self.spec = EpisodeSpec(self.scenario, config_of([1.0] * 9 + [0.0], self.scenario))
-        self.twin = Twin.of(self.spec, plants=self.plants)
-
-    def __call__(self, X):
-        X = np.asarray(X, dtype=float)
-        result = self.twin.plant_set_objectives(X[:, :9], boundary_layers=X[:, 9])
-        objectives = np.column_stack([result.ise.mean(axis=1),
-                                      result.chattering.mean(axis=1)])
-        return Evaluation(objectives=objectives,
-                          violation=result.diverged.sum(axis=1).astype(float),
-                          ise=result.ise, chattering=result.chattering,
-                          diverged=result.diverged, status=result.status)
-
-    def preset(self, name):
-        """A preset's mean ISE, mean chattering and plants diverged on, on this set."""
-        twin = Twin.of(EpisodeSpec(self.scenario, load_preset(name)), plants=self.plants)
-        result = twin.plant_set_objectives(np.asarray([twin.spec.controller.genes]))
-        return {'mean_ise': float(result.ise.mean()),
-                'mean_chattering': float(result.chattering.mean()),
-                'diverged_plants': int(result.diverged.sum())}
-
-
 def choose(objectives, violation, limit):
     """Index of the chosen point of a front: the lowest mean ISE among feasible points with
     mean chattering <= limit; (index, True). If none meets the limit, the feasible point of
@@ -179,11 +130,13 @@ class FrontResult:
 
 
 class ParetoTuning:
-    """NSGA-II on a PlantSetProblem, one generation per `step()`; resumable via state_dict."""
+    """NSGA-II on a PlantSetProblem (or `problem`, e.g. a RosPlantSetProblem of the same
+    plant set), one generation per `step()`; resumable via state_dict."""
 
-    def __init__(self, settings, state=None):
+    def __init__(self, settings, state=None, problem=None):
         self.settings = settings
-        self.problem = PlantSetProblem(settings.scenario, settings.plants, settings.plant_seed)
+        self.problem = problem if problem is not None else PlantSetProblem(
+            settings.scenario, settings.plants, settings.plant_seed)
         self.presets = {name: self.problem.preset(name) for name in COMPARED_PRESETS}
         self.chattering_limit = (self.presets['fuzzy_smc']['mean_chattering']
                                  if settings.chattering_limit is None
@@ -216,7 +169,8 @@ class ParetoTuning:
 
     def result(self):
         x, f, cv = self.moga.front()
-        diverged = self.problem(x).diverged   # per-plant divergence of the front points
+        # per-plant divergence of the front points: the same episodes on the twin
+        diverged = self.problem.on_twin(x).plant_set.diverged
         index, met = choose(f, cv, self.chattering_limit)
         config = None if index is None else config_of(x[index], self.problem.scenario)
         if index is None:

@@ -2,11 +2,13 @@
 run directory, the per-generation display and progress topics, checkpoint and resume.
 
 Node-agnostic like optimization.OptimizationRun: it is given validated settings, the sink
-of its progress, a logger and, to verify over ROS, the workers, all from the optimizer node.
-The search runs on the twin; with `verify` (default 'final') the chosen gains are run once
-more over ROS, on a spawned sim + smc worker in lockstep on the nominal plant, and every
-metric is checked against the twin's to 1e-9 relative. The worker starts with the run, so it
-is ready when the search ends.
+of its progress, a logger and, to evaluate or verify over ROS, the workers, all from the
+optimizer node. The search runs on the twin or, with evaluation 'ros', on the run's workers
+(spawned or attached; every pair of a gain set and a tuning plant one episode,
+problems.RosPlantSetProblem). With `verify` (default 'final') the chosen gains are run once
+more over ROS, on a sim + smc worker in lockstep on the nominal plant, and every metric is
+checked against the twin's to 1e-9 relative. The worker starts with the run, so it is ready
+when the search ends.
 """
 
 import dataclasses
@@ -30,9 +32,11 @@ from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
+from cyl_arm_ga.problems import RosPlantSetProblem
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.twin import twin_episode
 from cyl_arm_sim.integrator import STATUS_REASONS
+from cyl_arm_sim.scenarios import get_scenario
 
 
 HEADER_EVERY = 30
@@ -79,17 +83,32 @@ class ParetoRun:
             pareto = type(pareto)(**stored)
             state, self.elapsed_before = checkpoint['nsga2'], checkpoint['elapsed_s']
         self.pareto = pareto
-        self.tuning = ParetoTuning(pareto, state=state)
+        try:
+            self.tuning = ParetoTuning(pareto, state=state, problem=self._problem(pareto))
+        except BaseException:
+            self.close()
+            raise
         conventional = self.tuning.presets['conventional_smc']
         self.reference = (conventional['mean_ise'], conventional['mean_chattering'])
         self.history = [] if state is None else checkpoint['history']
         self.divergences = DivergenceLog(self.directory, DIVERGED_FIELDS,
                                          resume=state is not None)
 
+    def _problem(self, pareto):
+        """The plant set over ROS on the run's workers (evaluation ros); None: on the twin."""
+        if self.settings.evaluation != 'ros':
+            return None
+        if self.workers is None:
+            raise ValueError('evaluation over ROS needs the workers of a node')
+        scenario = get_scenario(pareto.scenario)
+        self.pool = self.workers(scenario, self.settings.worker_namespaces,
+                                 self.directory.path)
+        return RosPlantSetProblem(scenario, pareto.plants, pareto.plant_seed, self.pool)
+
     def open(self):
-        """Start the verification worker (the plant set itself is evaluated on the twin)."""
+        """Start the verification worker, unless the plant set's workers are running."""
         s = self.settings
-        if s.verify != 'none':
+        if s.verify != 'none' and self.pool is None:
             if self.workers is None:
                 raise ValueError('verify over ROS needs the workers of a node')
             self.pool = self.workers(self.tuning.problem.scenario,
@@ -124,6 +143,8 @@ class ParetoRun:
                  f'tuning plants (seed {p.plant_seed}), chattering_limit {limit:.4g}, '
                  f'population {p.population_size}, seed {p.seed}, run directory '
                  f'{self.directory.given}')
+        if self.settings.evaluation == 'ros':
+            self.pool.wait_ready()
         while not self.tuning.done:
             generation = self.tuning.step()
             elapsed = self.elapsed_before + time.monotonic() - started
@@ -146,9 +167,10 @@ class ParetoRun:
         each one a row of diverged.csv (the plants and reasons) and a debug line."""
         X, evaluation = self.tuning.last
         reasons = []
-        for index in np.flatnonzero(evaluation.diverged.any(axis=1)):
-            plants = np.flatnonzero(evaluation.diverged[index])
-            reason = worst_reason(STATUS_REASONS[int(c)] for c in evaluation.status[index])
+        per_plant = evaluation.plant_set
+        for index in np.flatnonzero(per_plant.diverged.any(axis=1)):
+            plants = np.flatnonzero(per_plant.diverged[index])
+            reason = worst_reason(STATUS_REASONS[int(c)] for c in per_plant.status[index])
             reasons.append(reason)
             self.divergences.add(generation, int(index), (
                 ' '.join(str(j) for j in plants), reason, *(float(v) for v in X[index])))
@@ -213,7 +235,7 @@ class ParetoRun:
             verify_started = time.monotonic()
             self.verification = self.verify(result.chosen_config)
             timing['verification_s'] = time.monotonic() - verify_started
-        summary = result_summary(result, p, wall)
+        summary = result_summary(result, p, wall, self.settings.evaluation)
         if self.settings.command:   # the optimizer node's command line
             summary['command'] = self.settings.command
         summary['timing'] = timing
@@ -255,7 +277,7 @@ def front_rows(result):
     return rows
 
 
-def result_summary(result, pareto, wall):
+def result_summary(result, pareto, wall, evaluation='twin'):
     """result.json of a pareto run: the front, the choice, the presets, the run."""
     chosen = None
     if result.chosen is not None:
@@ -281,7 +303,7 @@ def result_summary(result, pareto, wall):
         'plants': pareto.plants, 'plant_seed': pareto.plant_seed, 'seed': pareto.seed,
         'population_size': pareto.population_size, 'max_generations': pareto.max_generations,
         'max_evaluations': pareto.max_evaluations,
-        'evaluation': 'twin', 'backend': 'twin', 'law': 'smc',
+        'evaluation': evaluation, 'backend': evaluation, 'law': 'smc',
         'boundary_layer': None if chosen is None else chosen['genes']['boundary_layer'],
     }
 
@@ -303,7 +325,8 @@ def pareto_timing_lines(result):
     timing = result.get('timing') or {}
     if 'search_s' not in timing:
         return []
-    line = (f'  Time: search {timing["search_s"]:.1f} s (twin, plant set), front and '
+    where = 'twin' if result.get('evaluation', 'twin') == 'twin' else 'ROS workers'
+    line = (f'  Time: search {timing["search_s"]:.1f} s ({where}, plant set), front and '
             f'presets {timing["front_s"]:.1f} s')
     if 'verification_s' in timing:
         line += f', verification over ROS {timing["verification_s"]:.1f} s'

@@ -150,9 +150,7 @@ class TuningSettings:
             object.__setattr__(self, 'workers', len(namespaces))
 
     def _pareto_settings(self, need):
-        """objective pareto: the plant set is evaluated on the twin, φ is a gene of `smc`."""
-        need(self.evaluation == 'twin', 'evaluation',
-             "'twin' for objective pareto (plant sets are evaluated in process)")
+        """objective pareto: φ is a gene of `smc`, the reference is SPEC 2's."""
         need(self.law == 'smc', 'law',
              "'smc' for objective pareto (its boundary layer is a gene)")
         need(self.boundary_layer == 0.0, 'boundary_layer',
