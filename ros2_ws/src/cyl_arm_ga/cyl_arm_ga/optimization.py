@@ -23,6 +23,7 @@ from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.ga import GA
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.problems import RosProblem
 from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
@@ -41,10 +42,6 @@ HEADER_EVERY = 30  # generations, as MATLAB's iterative display
 
 class VerificationError(Exception):
     """The same episode gave different metrics over ROS and on the twin."""
-
-
-def genes_dict(genes):
-    return {name: float(value) for name, value in zip(GENE_NAMES, genes)}
 
 
 def check_metrics(ros, twin):

@@ -24,16 +24,16 @@ import numpy as np
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga import NSGA2
 from cyl_arm_ga.ga import NSGA2Options
+from cyl_arm_ga.ga.options import is_int
 from cyl_arm_ga.problems import config_of
+from cyl_arm_ga.problems import PARETO_GENE_NAMES
 from cyl_arm_ga.problems import PlantSetProblem
 from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
-from cyl_arm_smc.laws import GENE_NAMES
 
 
-PARETO_GENE_NAMES = (*GENE_NAMES, 'boundary_layer')
 OBJECTIVES = ('mean_ise', 'mean_chattering')
 GAIN_BOUNDS = (1e-4, 100.0)          # SPEC 5
 BOUNDARY_LAYER_BOUNDS = (1e-4, 10.0)  # SPEC 5.1
@@ -43,15 +43,11 @@ DEFAULT_GENERATIONS = 100
 COMPARED_PRESETS = ('conventional_smc', 'fuzzy_smc', 'table2')  # on the tuning plants
 
 
-def _is_int(v, low):
-    return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
-
-
 def check_plant_set(plants, plant_seed, chattering_limit):
     """The tuning plant set and its chattering limit; ValueError names the parameter."""
     for name, value, ok, message in (
-            ('plants', plants, _is_int(plants, 1), 'an integer >= 1 (plants in the tuning set)'),
-            ('plant_seed', plant_seed, _is_int(plant_seed, 0), 'an integer >= 0'),
+            ('plants', plants, is_int(plants, 1), 'an integer >= 1 (plants in the tuning set)'),
+            ('plant_seed', plant_seed, is_int(plant_seed, 0), 'an integer >= 0'),
             ('chattering_limit', chattering_limit, chattering_limit is None or (
                 isinstance(chattering_limit, (int, float, np.floating))
                 and not isinstance(chattering_limit, bool) and not math.isnan(chattering_limit)
@@ -76,7 +72,7 @@ class ParetoSettings:
 
     def __post_init__(self):
         check_plant_set(self.plants, self.plant_seed, self.chattering_limit)
-        if not _is_int(self.seed, 0):
+        if not is_int(self.seed, 0):
             raise ValueError(f'parameter seed: an integer >= 0, got {self.seed!r}')
         self.options()  # population, generations, evaluations
 

@@ -32,6 +32,7 @@ from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
+from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.problems import RosPlantSetProblem
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.twin import twin_episode
@@ -48,10 +49,6 @@ HISTORY_FIELDS = ('generation', 'evaluations', 'feasible', 'front_size', 'chosen
 DIVERGED_FIELDS = ('plants', 'reason', *PARETO_GENE_NAMES)
 RUN_SETTINGS = ('scenario', 'plants', 'plant_seed', 'chattering_limit', 'population_size',
                 'max_generations', 'max_evaluations', 'seed')
-
-
-def genes_dict(genes):
-    return {name: float(value) for name, value in zip(PARETO_GENE_NAMES, genes)}
 
 
 class ParetoRun:

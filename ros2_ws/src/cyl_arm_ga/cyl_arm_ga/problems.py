@@ -35,10 +35,17 @@ from cyl_arm_sim.integrator import step_time
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
+from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import load_preset
 
 
 STATUS_CODES = {reason: code for code, reason in STATUS_REASONS.items()}
+PARETO_GENE_NAMES = (*GENE_NAMES, 'boundary_layer')   # objective pareto's ten genes
+
+
+def genes_dict(genes):
+    """Genes by name: nine gains (objective ise) or the nine and φ (objective pareto)."""
+    return {name: float(value) for name, value in zip(PARETO_GENE_NAMES, genes)}
 
 
 @dataclass

@@ -7,12 +7,14 @@ readers (jq, JavaScript's JSON.parse, Go, rosbags' consumers) refuse, and string
 `null`, the one spelling across the project (docs/contract/interface.md, "JSON"); the reader
 of a field knows what null means there: an unbounded torque limit, the +inf fitness of a
 failed individual, a metric an episode does not define. numpy arrays and scalars are written
-as lists and Python numbers. This module imports nothing of the project, so that any writer
-can use it.
+as lists and Python numbers (json_array / array_of_json: an array and back). This module
+imports nothing of the project, so that any writer can use it.
 """
 
 import json
 import math
+
+import numpy as np
 
 
 def json_safe(value):
@@ -32,6 +34,19 @@ def json_safe(value):
 def dumps(value, **kwargs):
     """Strict JSON text of `value`, non-finite floats as null (keyword arguments as json's)."""
     return json.dumps(json_safe(value), allow_nan=False, **kwargs)
+
+
+def json_array(a):
+    """An array (or None) as nested lists of floats, non-finite values as None."""
+    return None if a is None else json_safe(np.asarray(a, dtype=float))
+
+
+def array_of_json(values, non_finite=math.inf):
+    """The array json_array wrote, `non_finite` where it wrote null; None stays None."""
+    if values is None:
+        return None
+    a = np.array(values, dtype=float)   # None -> nan
+    return np.where(np.isnan(a), non_finite, a)
 
 
 def number(value, non_finite):

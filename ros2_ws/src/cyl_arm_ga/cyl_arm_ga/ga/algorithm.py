@@ -50,7 +50,6 @@ exactly as the uninterrupted one would have.
 """
 
 from dataclasses import asdict
-from dataclasses import dataclass
 from dataclasses import replace
 import math
 
@@ -58,7 +57,10 @@ import numpy as np
 
 from cyl_arm_ga.ga import operators as op
 from cyl_arm_ga.ga.options import GAOptions
+from cyl_arm_ga.ga.result import Result
 from cyl_arm_ga.ga.termination import MESSAGES
+from cyl_arm_ga.strict_json import array_of_json
+from cyl_arm_ga.strict_json import json_array
 from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_ga.strict_json import number
 
@@ -242,13 +244,13 @@ class GA:
             'last_improvement': self._last_improvement,
             'sigma': self._sigma,
             'stop_reason': self.stop_reason,
-            'initial': _to_json(self._initial),
-            'population': _to_json(self._z),
-            'fitness': _to_json(self._f),
-            'pending': _to_json(self._pending),
+            'initial': json_array(self._initial),
+            'population': json_array(self._z),
+            'fitness': json_array(self._f),
+            'pending': json_array(self._pending),
             'n_crossover': self._n_crossover,
-            'parent_fitness': _to_json(self._parent_f),
-            'history': [dict(h, **{k: _to_json(h[k]) for k in ('best', 'mean', 'worst')})
+            'parent_fitness': json_array(self._parent_f),
+            'history': [dict(h, **{k: json_array(h[k]) for k in ('best', 'mean', 'worst')})
                         for h in self.history],
         }
 
@@ -269,48 +271,15 @@ class GA:
         ga._last_improvement = state['last_improvement']
         ga._sigma = state['sigma']
         ga.stop_reason = state['stop_reason']
-        ga._initial = _from_json(state['initial'])
-        ga._z = _from_json(state['population'])
-        ga._f = _from_json(state['fitness'])
-        ga._pending = _from_json(state['pending'])
+        ga._initial = array_of_json(state['initial'])
+        ga._z = array_of_json(state['population'])
+        ga._f = array_of_json(state['fitness'])
+        ga._pending = array_of_json(state['pending'])
         ga._n_crossover = state['n_crossover']
-        ga._parent_f = _from_json(state['parent_fitness'])
-        ga.history = [dict(h, **{k: _from_json(h[k], scalar=True)
+        ga._parent_f = array_of_json(state['parent_fitness'])
+        ga.history = [dict(h, **{k: number(h[k], math.inf)
                                  for k in ('best', 'mean', 'worst')}) for h in state['history']]
         return ga
-
-
-def _to_json(a):
-    """Array or float -> nested lists of floats, +inf as None (the only non-finite value)."""
-    return None if a is None else json_safe(np.asarray(a, dtype=float))
-
-
-def _from_json(values, scalar=False):
-    """Inverse of _to_json (None -> +inf); None stays None for a missing array."""
-    if scalar:
-        return number(values, math.inf)
-    if values is None:
-        return None
-    a = np.array(values, dtype=float)   # None -> nan
-    return np.where(np.isnan(a), np.inf, a)
-
-
-@dataclass
-class Result:
-    """The outcome of `minimize`.
-
-    success is True when the run converged (fitness limit or stall) to a finite fitness, False
-    when a budget (generations, evaluations) ended it; message says why in words.
-    """
-
-    success: bool
-    message: str
-    stop_reason: str
-    x: np.ndarray
-    f: float
-    generations: int
-    evaluations: int
-    history: list
 
 
 def minimize(problem, options=None, *, callback=None, initial_population=None, **settings):

@@ -39,18 +39,18 @@ import numpy as np
 
 from cyl_arm_ga.ga import operators as op
 from cyl_arm_ga.ga.options import CROSSOVERS
+from cyl_arm_ga.ga.options import is_int
 from cyl_arm_ga.ga.options import JOINT_GROUPS
 from cyl_arm_ga.ga.ranking import crowded_tournament
 from cyl_arm_ga.ga.ranking import survivors
+from cyl_arm_ga.ga.result import Result
 from cyl_arm_ga.ga.termination import BudgetTermination
 from cyl_arm_ga.ga.termination import MESSAGES
+from cyl_arm_ga.strict_json import array_of_json
+from cyl_arm_ga.strict_json import json_array
 
 
 STATE_VERSION = 1
-
-
-def _is_int(v, low):
-    return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
 
 
 @dataclass(frozen=True)
@@ -92,12 +92,12 @@ class NSGA2Options:
             if not ok:
                 raise ValueError(message)
 
-        check(_is_int(self.n_genes, 1), f'n_genes must be an integer >= 1, got {self.n_genes}')
-        check(_is_int(self.n_objectives, 1),
+        check(is_int(self.n_genes, 1), f'n_genes must be an integer >= 1, got {self.n_genes}')
+        check(is_int(self.n_objectives, 1),
               f'n_objectives must be an integer >= 1, got {self.n_objectives}')
-        check(_is_int(self.population_size, 4),
+        check(is_int(self.population_size, 4),
               f'population_size must be an integer >= 4, got {self.population_size}')
-        check(self.seed is None or _is_int(self.seed, 0),
+        check(self.seed is None or is_int(self.seed, 0),
               f'seed must be None or an integer >= 0, got {self.seed}')
         check(self.encoding in ('log', 'linear'),
               f"encoding must be 'log' or 'linear', got {self.encoding!r}")
@@ -300,8 +300,8 @@ class NSGA2:
             'generation': self.generation,
             'evaluations': self.evaluations,
             'stop_reason': self.stop_reason,
-            **{name: _to_json(a) for name, a in arrays.items()},
-            'history': [dict(h, min=_to_json(h['min'])) for h in self.history],
+            **{name: json_array(a) for name, a in arrays.items()},
+            'history': [dict(h, min=json_array(h['min'])) for h in self.history],
         }
 
     @classmethod
@@ -314,47 +314,16 @@ class NSGA2:
         moga.generation = state['generation']
         moga.evaluations = state['evaluations']
         moga.stop_reason = state['stop_reason']
-        moga._initial = _from_json(state['initial'])
-        moga._z = _from_json(state['population'])
-        moga._f = _from_json(state['objectives'])
-        moga._cv = _from_json(state['violation'])
+        moga._initial = array_of_json(state['initial'])
+        moga._z = array_of_json(state['population'])
+        moga._f = array_of_json(state['objectives'])
+        moga._cv = array_of_json(state['violation'])
         moga._rank = None if state['rank'] is None else np.array(state['rank'], dtype=np.int64)
-        moga._crowding = _from_json(state['crowding'])
-        moga._pending = _from_json(state['pending'])
-        moga.history = [dict(h, min=[float(v) for v in _from_json(h['min'])])
+        moga._crowding = array_of_json(state['crowding'])
+        moga._pending = array_of_json(state['pending'])
+        moga.history = [dict(h, min=[float(v) for v in array_of_json(h['min'])])
                         for h in state['history']]
         return moga
-
-
-def _to_json(a):
-    """Array -> nested lists of floats, +inf as None (the only non-finite value kept)."""
-    if a is None:
-        return None
-    a = np.asarray(a, dtype=float)
-    return np.where(np.isfinite(a), a, None).tolist()
-
-
-def _from_json(values):
-    if values is None:
-        return None
-    a = np.array(values, dtype=float)   # None -> nan
-    return np.where(np.isnan(a), np.inf, a)
-
-
-@dataclass
-class ParetoResult:
-    """The outcome of `minimize_pareto`: the final front (X, F, violation), best first by
-    the first objective. success: the run ended on its budget with a feasible front."""
-
-    success: bool
-    message: str
-    stop_reason: str
-    x: np.ndarray
-    f: np.ndarray
-    violation: np.ndarray
-    generations: int
-    evaluations: int
-    history: list
 
 
 def minimize_pareto(problem, options=None, *, callback=None, initial_population=None,
@@ -367,7 +336,7 @@ def minimize_pareto(problem, options=None, *, callback=None, initial_population=
             callback(moga)
     x, f, cv = moga.front()
     feasible = bool(np.all(cv <= 0.0))
-    return ParetoResult(
+    return Result(
         success=feasible, message=f'nsga-ii stopped because {moga.message}.'
         + ('' if feasible else ' No individual was feasible.'),
         stop_reason=moga.stop_reason, x=x, f=f, violation=cv, generations=moga.generation,

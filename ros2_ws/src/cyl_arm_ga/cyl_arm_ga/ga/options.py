@@ -14,7 +14,8 @@ JOINT_GROUPS = ((0, 1, 6), (2, 3, 7), (4, 5, 8))   # (a_i, b_i, lambda_i) of eac
 CROSSOVERS = ('blend', 'heuristic', 'scattered')
 
 
-def _is_int(v, low):
+def is_int(v, low):
+    """Whether `v` is an integer (not a bool) >= low."""
     return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
 
 
@@ -62,18 +63,18 @@ class GAOptions:
             if not ok:
                 raise ValueError(message)
 
-        check(_is_int(self.n_genes, 1), f'n_genes must be an integer >= 1, got {self.n_genes}')
-        check(_is_int(self.population_size, 2),
+        check(is_int(self.n_genes, 1), f'n_genes must be an integer >= 1, got {self.n_genes}')
+        check(is_int(self.population_size, 2),
               f'population_size must be an integer >= 2, got {self.population_size}')
         check(0.0 <= self.crossover_fraction <= 1.0,
               f'crossover_fraction must be in [0, 1], got {self.crossover_fraction}')
-        check(_is_int(self.elites, 0) and self.elites < self.population_size,
+        check(is_int(self.elites, 0) and self.elites < self.population_size,
               f'elite_count must be an integer in [0, population_size), got {self.elite_count}')
-        check(self.seed is None or _is_int(self.seed, 0),
+        check(self.seed is None or is_int(self.seed, 0),
               f'seed must be None or an integer >= 0, got {self.seed}')
         check(self.encoding in ('log', 'linear'),
               f"encoding must be 'log' or 'linear', got {self.encoding!r}")
-        check(_is_int(self.tournament_size, 1),
+        check(is_int(self.tournament_size, 1),
               f'tournament_size must be an integer >= 1, got {self.tournament_size}')
         check(len(self.crossover) > 0 and set(self.crossover) <= set(CROSSOVERS),
               f'crossover must be one or more of {CROSSOVERS}, got {self.crossover!r}')

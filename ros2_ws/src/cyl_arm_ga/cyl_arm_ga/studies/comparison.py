@@ -17,7 +17,7 @@ from std_msgs.msg import String
 
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
-from cyl_arm_ga.optimization import genes_dict
+from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.settings import TuningSettings
