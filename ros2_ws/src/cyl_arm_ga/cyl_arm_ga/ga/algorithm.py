@@ -192,22 +192,7 @@ class GA:
         p1, p2, pm = parents[0:2 * n_x:2], parents[1:2 * n_x:2], parents[2 * n_x:]
         first = (f[p1] <= f[p2])[:, None]
         better, worse = np.where(first, z[p1], z[p2]), np.where(first, z[p2], z[p1])
-        kind = rng.integers(0, len(o.crossover), size=(n_x, 1))
-        kids_x = np.empty_like(better)
-        for k, name in enumerate(o.crossover):
-            if name == 'blend':
-                kids = op.blend_crossover(better, worse, lo, hi, rng, o.blend_alpha)
-            elif name == 'heuristic':
-                kids = op.heuristic_crossover(better, worse, lo, hi, rng, o.heuristic_ratio)
-            else:
-                kids = op.scattered_crossover(better, worse, o.groups, rng)
-            kids_x = np.where(kind == k, kids, kids_x)
-        kids_m = op.gaussian_mutation(z[pm], self._sigma * (hi - lo), lo, hi, rng)
-        if o.reset_rate > 0.0:
-            kids_m = op.uniform_reset(kids_m, o.reset_rate, lo, hi, rng)
-        if o.ratio_moves and o.groups:
-            kids_m = op.ratio_move(kids_m, o.groups, lo, hi, rng, *o.ratio_step)
-        return np.concatenate([kids_x, kids_m]), n_x, f[pm]
+        return op.children(better, worse, z[pm], self._sigma, lo, hi, rng, o), n_x, f[pm]
 
     def _adapt_sigma(self, f):
         """1/5 success rule on the mutation children that were evaluated."""

@@ -41,6 +41,7 @@ from cyl_arm_ga.ga import operators as op
 from cyl_arm_ga.ga.options import CROSSOVERS
 from cyl_arm_ga.ga.options import is_int
 from cyl_arm_ga.ga.options import JOINT_GROUPS
+from cyl_arm_ga.ga.options import normalise
 from cyl_arm_ga.ga.ranking import crowded_tournament
 from cyl_arm_ga.ga.ranking import survivors
 from cyl_arm_ga.ga.result import Result
@@ -78,15 +79,7 @@ class NSGA2Options:
     crowding: str = 'linear'              # 'linear' or 'log' (crowding on log10 F)
 
     def __post_init__(self):
-        for name in ('lower', 'upper'):
-            v = np.asarray(getattr(self, name), dtype=float)
-            object.__setattr__(self, name, float(v) if v.ndim == 0 else tuple(v.tolist()))
-        if self.gene_groups is not None:
-            object.__setattr__(self, 'gene_groups',
-                               tuple(tuple(int(i) for i in g) for g in self.gene_groups))
-        crossover = (self.crossover,) if isinstance(self.crossover, str) else self.crossover
-        object.__setattr__(self, 'crossover', tuple(crossover))
-        object.__setattr__(self, 'ratio_step', tuple(float(v) for v in self.ratio_step))
+        normalise(self)
 
         def check(ok, message):
             if not ok:
@@ -258,22 +251,7 @@ class NSGA2:
         first = (winners <= losers)[:, None]
         better = np.where(first, z[winners], z[losers])
         worse = np.where(first, z[losers], z[winners])
-        kind = rng.integers(0, len(o.crossover), size=(n_x, 1))
-        kids_x = np.empty_like(better)
-        for k, name in enumerate(o.crossover):
-            if name == 'blend':
-                kids = op.blend_crossover(better, worse, lo, hi, rng, o.blend_alpha)
-            elif name == 'heuristic':
-                kids = op.heuristic_crossover(better, worse, lo, hi, rng, o.heuristic_ratio)
-            else:
-                kids = op.scattered_crossover(better, worse, o.groups, rng)
-            kids_x = np.where(kind == k, kids, kids_x)
-        kids_m = op.gaussian_mutation(z[pm], o.mutation_scale * (hi - lo), lo, hi, rng)
-        if o.reset_rate > 0.0:
-            kids_m = op.uniform_reset(kids_m, o.reset_rate, lo, hi, rng)
-        if o.ratio_moves and o.groups:
-            kids_m = op.ratio_move(kids_m, o.groups, lo, hi, rng, *o.ratio_step)
-        return np.concatenate([kids_x, kids_m])
+        return op.children(better, worse, z[pm], o.mutation_scale, lo, hi, rng, o)
 
     def _record(self):
         feasible = self._cv <= 0.0

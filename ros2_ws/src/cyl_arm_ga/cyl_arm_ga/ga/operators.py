@@ -34,6 +34,11 @@ Mutation
     The SMC objective has ridges of constant a_i/b_i, lambda_i/b_i or lambda_i/a_i per joint
     (local optima lie in bands along them); this slides along a ridge in one step where
     independent Gaussian steps would have to fall off it.
+
+Children
+    `children`: one generation's crossover children (each pair by one of the run's
+    crossovers, drawn at random) and mutation children, in the order the GA and NSGA-II
+    draw them.
 """
 
 import numpy as np
@@ -153,3 +158,27 @@ def ratio_move(z, groups, lower, upper, rng, smallest=0.01, largest=1.0):
         scale = 10.0 ** rng.uniform(np.log10(smallest), np.log10(largest))
         z[row, genes] += scale * rng.standard_normal()
     return clamp(z, lower, upper)
+
+
+def children(better, worse, mutated, sigma, lower, upper, rng, options):
+    """The crossover children of the pairs (better, worse), each made by one of
+    options.crossover drawn at random, then the mutation children of `mutated`: Gaussian
+    steps of sigma·(upper − lower), uniform resets at options.reset_rate and, with
+    options.ratio_moves, ratio moves within options.groups."""
+    o = options
+    kind = rng.integers(0, len(o.crossover), size=(better.shape[0], 1))
+    kids_x = np.empty_like(better)
+    for k, name in enumerate(o.crossover):
+        if name == 'blend':
+            kids = blend_crossover(better, worse, lower, upper, rng, o.blend_alpha)
+        elif name == 'heuristic':
+            kids = heuristic_crossover(better, worse, lower, upper, rng, o.heuristic_ratio)
+        else:
+            kids = scattered_crossover(better, worse, o.groups, rng)
+        kids_x = np.where(kind == k, kids, kids_x)
+    kids_m = gaussian_mutation(mutated, sigma * (upper - lower), lower, upper, rng)
+    if o.reset_rate > 0.0:
+        kids_m = uniform_reset(kids_m, o.reset_rate, lower, upper, rng)
+    if o.ratio_moves and o.groups:
+        kids_m = ratio_move(kids_m, o.groups, lower, upper, rng, *o.ratio_step)
+    return np.concatenate([kids_x, kids_m])

@@ -14,6 +14,21 @@ JOINT_GROUPS = ((0, 1, 6), (2, 3, 7), (4, 5, 8))   # (a_i, b_i, lambda_i) of eac
 CROSSOVERS = ('blend', 'heuristic', 'scattered')
 
 
+def normalise(options):
+    """Set a frozen options object's bounds to a float or a tuple of floats, and its groups,
+    crossovers and ratio step to tuples (JSON-able, comparable)."""
+    for name in ('lower', 'upper'):
+        v = np.asarray(getattr(options, name), dtype=float)
+        object.__setattr__(options, name, float(v) if v.ndim == 0 else tuple(v.tolist()))
+    if options.gene_groups is not None:
+        object.__setattr__(options, 'gene_groups',
+                           tuple(tuple(int(i) for i in g) for g in options.gene_groups))
+    crossover = options.crossover
+    object.__setattr__(options, 'crossover',
+                       (crossover,) if isinstance(crossover, str) else tuple(crossover))
+    object.__setattr__(options, 'ratio_step', tuple(float(v) for v in options.ratio_step))
+
+
 def is_int(v, low):
     """Whether `v` is an integer (not a bool) >= low."""
     return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
@@ -49,15 +64,7 @@ class GAOptions:
     ratio_step: tuple = (0.01, 1.0)       # its scale range (log-uniform, encoded units)
 
     def __post_init__(self):
-        for name in ('lower', 'upper'):  # normalise to float or tuple of floats (JSON-able)
-            v = np.asarray(getattr(self, name), dtype=float)
-            object.__setattr__(self, name, float(v) if v.ndim == 0 else tuple(v.tolist()))
-        if self.gene_groups is not None:
-            object.__setattr__(self, 'gene_groups',
-                               tuple(tuple(int(i) for i in g) for g in self.gene_groups))
-        crossover = (self.crossover,) if isinstance(self.crossover, str) else self.crossover
-        object.__setattr__(self, 'crossover', tuple(crossover))
-        object.__setattr__(self, 'ratio_step', tuple(float(v) for v in self.ratio_step))
+        normalise(self)
 
         def check(ok, message):
             if not ok:
