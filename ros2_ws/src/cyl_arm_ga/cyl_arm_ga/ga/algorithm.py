@@ -50,15 +50,14 @@ exactly as the uninterrupted one would have.
 """
 
 from dataclasses import asdict
-from dataclasses import replace
 import math
 
 import numpy as np
 
 from cyl_arm_ga.ga import operators as op
+from cyl_arm_ga.ga.ask_tell import AskTell
 from cyl_arm_ga.ga.options import GAOptions
 from cyl_arm_ga.ga.result import Result
-from cyl_arm_ga.ga.termination import MESSAGES
 from cyl_arm_ga.strict_json import array_of_json
 from cyl_arm_ga.strict_json import json_array
 from cyl_arm_ga.strict_json import json_safe
@@ -66,7 +65,7 @@ from cyl_arm_ga.strict_json import number
 
 
 STATE_VERSION = 1
-class GA:
+class GA(AskTell):
     """The genetic algorithm of the module docstring.
 
     GA(options=None, *, initial_population=None, **settings): `options` a `GAOptions` (default
@@ -76,41 +75,14 @@ class GA:
     """
 
     def __init__(self, options=None, *, initial_population=None, **settings):
-        self.options = replace(options or GAOptions(), **settings)
-        o = self.options
-        lower, upper = o.bounds()
-        self._encoding = (op.LogEncoding(lower, upper) if o.encoding == 'log'
-                          else op.LinearEncoding(lower, upper))
-        self._termination = o.termination()
-        self._rng = np.random.default_rng(o.seed)
-        self._sigma = o.mutation_scale
-        self._initial = None
-        if initial_population is not None:
-            x0 = np.atleast_2d(np.asarray(initial_population, dtype=float))
-            if (x0.ndim != 2 or x0.shape[1] != o.n_genes or x0.shape[0] > o.population_size
-                    or not np.all(np.isfinite(x0))):
-                raise ValueError('initial_population must be finite, of shape (k, '
-                                 f'{o.n_genes}) with k <= population_size')
-            self._initial = self._encoding.encode(x0)
-        self._z = self._f = None   # population (encoded) and fitness, best first
-        self._pending = None       # encoded individuals asked for and not yet told
+        super().__init__(options or GAOptions(), initial_population, settings)
+        self._sigma = self.options.mutation_scale
+        self._f = None             # fitness of the population
         self._n_crossover = 0      # the first children of _pending are crossover children
         self._parent_f = None      # fitness of the mutation children's parents
-        self.generation = -1       # 0 once the initial population is evaluated
-        self.evaluations = 0
-        self.history = []
-        self.stop_reason = None
         self._last_improvement = 0
 
     # ---- state of the run ------------------------------------------------------------------
-    @property
-    def done(self):
-        return self.stop_reason is not None
-
-    @property
-    def message(self):
-        return MESSAGES.get(self.stop_reason, 'the run is in progress')
-
     @property
     def best_x(self):
         """Best individual so far (gene units), None before the first tell()."""
@@ -133,18 +105,12 @@ class GA:
         return self._sigma
 
     # ---- ask / tell ------------------------------------------------------------------------
-    def ask(self):
-        """Individuals to evaluate next, shape (n, n_genes); the same batch until told."""
-        if self.done:
-            raise RuntimeError(f'the run is over ({self.stop_reason}): nothing to ask')
-        if self._pending is None:
-            if self._z is None:
-                z, self._n_crossover, self._parent_f = self._initial_batch(), 0, np.empty(0)
-            else:
-                z, self._n_crossover, self._parent_f = self._offspring()
-            budget = self._termination.remaining(self.evaluations)
-            self._pending = z if budget is None else z[:budget]
-        return self._encoding.decode(self._pending)
+    def _next_batch(self):
+        if self._z is None:
+            z, self._n_crossover, self._parent_f = self._initial_batch(), 0, np.empty(0)
+        else:
+            z, self._n_crossover, self._parent_f = self._offspring()
+        return z
 
     def tell(self, fitness):
         """Fitness of the batch of the last ask(), shape (n,); NaN and ±inf count as +inf."""
@@ -175,14 +141,6 @@ class GA:
             self.generation, self.evaluations, [h['best'] for h in self.history])
 
     # ---- one generation --------------------------------------------------------------------
-    def _initial_batch(self):
-        enc = self._encoding
-        z = op.uniform_population(self.options.population_size, enc.z_lower, enc.z_upper,
-                                  self._rng)
-        if self._initial is not None:
-            z[:self._initial.shape[0]] = self._initial
-        return z
-
     def _offspring(self):
         o, rng, z, f = self.options, self._rng, self._z, self._f
         lo, hi = self._encoding.z_lower, self._encoding.z_upper

@@ -32,12 +32,12 @@ run, and `state_dict()` / `NSGA2.from_state_dict()` resume a run exactly.
 
 from dataclasses import asdict
 from dataclasses import dataclass
-from dataclasses import replace
 import math
 
 import numpy as np
 
 from cyl_arm_ga.ga import operators as op
+from cyl_arm_ga.ga.ask_tell import AskTell
 from cyl_arm_ga.ga.options import CROSSOVERS
 from cyl_arm_ga.ga.options import is_int
 from cyl_arm_ga.ga.options import JOINT_GROUPS
@@ -46,7 +46,6 @@ from cyl_arm_ga.ga.ranking import crowded_tournament
 from cyl_arm_ga.ga.ranking import survivors
 from cyl_arm_ga.ga.result import Result
 from cyl_arm_ga.ga.termination import BudgetTermination
-from cyl_arm_ga.ga.termination import MESSAGES
 from cyl_arm_ga.strict_json import array_of_json
 from cyl_arm_ga.strict_json import json_array
 
@@ -132,43 +131,16 @@ class NSGA2Options:
         return BudgetTermination(self.max_generations, self.max_evaluations)
 
 
-class NSGA2:
+class NSGA2(AskTell):
     """The NSGA-II of the module docstring. NSGA2(options=None, *, initial_population=None,
     **settings), as `GA`: `settings` override fields of `options`."""
 
     def __init__(self, options=None, *, initial_population=None, **settings):
-        self.options = replace(options or NSGA2Options(), **settings)
-        o = self.options
-        lower, upper = o.bounds()
-        self._encoding = (op.LogEncoding(lower, upper) if o.encoding == 'log'
-                          else op.LinearEncoding(lower, upper))
-        self._termination = o.termination()
-        self._rng = np.random.default_rng(o.seed)
-        self._initial = None
-        if initial_population is not None:
-            x0 = np.atleast_2d(np.asarray(initial_population, dtype=float))
-            if (x0.ndim != 2 or x0.shape[1] != o.n_genes or x0.shape[0] > o.population_size
-                    or not np.all(np.isfinite(x0))):
-                raise ValueError('initial_population must be finite, of shape (k, '
-                                 f'{o.n_genes}) with k <= population_size')
-            self._initial = self._encoding.encode(x0)
-        self._z = self._f = self._cv = None    # population (encoded), objectives, violation
+        super().__init__(options or NSGA2Options(), initial_population, settings)
+        self._f = self._cv = None    # objectives and violation of the population
         self._rank = self._crowding = None
-        self._pending = None
-        self.generation = -1
-        self.evaluations = 0
-        self.history = []
-        self.stop_reason = None
 
     # ---- state of the run ------------------------------------------------------------------
-    @property
-    def done(self):
-        return self.stop_reason is not None
-
-    @property
-    def message(self):
-        return MESSAGES.get(self.stop_reason, 'the run is in progress')
-
     @property
     def population(self):
         """(X, F, violation) of the current population, best first; Nones before a tell."""
@@ -187,15 +159,8 @@ class NSGA2:
             self._cv[index].copy()
 
     # ---- ask / tell ------------------------------------------------------------------------
-    def ask(self):
-        """Individuals to evaluate next, shape (n, n_genes); the same batch until told."""
-        if self.done:
-            raise RuntimeError(f'the run is over ({self.stop_reason}): nothing to ask')
-        if self._pending is None:
-            z = self._initial_batch() if self._z is None else self._offspring()
-            budget = self._termination.remaining(self.evaluations)
-            self._pending = z if budget is None else z[:budget]
-        return self._encoding.decode(self._pending)
+    def _next_batch(self):
+        return self._initial_batch() if self._z is None else self._offspring()
 
     def tell(self, objectives, violation=None):
         """Objectives (n, m) of the last ask()'s batch, and its violation (n,) (None: all
@@ -233,14 +198,6 @@ class NSGA2:
             return np.log10(np.where(f > 0.0, f, np.nan))
 
     # ---- one generation --------------------------------------------------------------------
-    def _initial_batch(self):
-        enc = self._encoding
-        z = op.uniform_population(self.options.population_size, enc.z_lower, enc.z_upper,
-                                  self._rng)
-        if self._initial is not None:
-            z[:self._initial.shape[0]] = self._initial
-        return z
-
     def _offspring(self):
         o, rng, z = self.options, self._rng, self._z
         lo, hi = self._encoding.z_lower, self._encoding.z_upper
