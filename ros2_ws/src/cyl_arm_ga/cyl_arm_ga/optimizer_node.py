@@ -26,12 +26,12 @@ from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
 from cyl_arm_ga.pareto import DEFAULT_POPULATION
-from cyl_arm_ga.pareto_run import pareto_summary
+from cyl_arm_ga.pareto_search import pareto_summary
 from cyl_arm_ga.ros_evaluation import NoWorkers
 from cyl_arm_ga.ros_evaluation import WorkerPool
+from cyl_arm_ga.run import VerificationError
 from cyl_arm_ga.run_directory import RunDirectoryError
 from cyl_arm_ga.run_start import DEFAULT_REFERENCE
 from cyl_arm_ga.run_summary import summary
@@ -157,7 +157,7 @@ class OptimizerNode(Node):
 
 
 class NodeSink:
-    """The optimizer node's topics as the sink of a run (optimization.SilentSink says what a
+    """The optimizer node's topics as the sink of a run (run.SilentSink says what a
     sink is)."""
 
     def __init__(self, node):

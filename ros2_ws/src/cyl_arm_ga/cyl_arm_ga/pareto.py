@@ -147,10 +147,13 @@ class ParetoTuning:
     def step(self):
         """Evaluate one generation and tell it; returns its history row."""
         X = self.moga.ask()
-        evaluation = self.problem(X)
+        self.tell(X, self.problem(X))
+        return self.moga.history[-1]
+
+    def tell(self, X, evaluation):
+        """Tell NSGA-II the Evaluation of the batch X it asked for."""
         self.moga.tell(evaluation.objectives, evaluation.violation)
         self.last = (X, evaluation)
-        return self.moga.history[-1]
 
     def chosen(self):
         """(genes, objectives, limit_met) of the current front's chosen point, or Nones."""

@@ -13,14 +13,14 @@ needs no ROS; evaluation, verification or recording over ROS need the workers of
 
 from dataclasses import dataclass
 
-from cyl_arm_ga.optimization import OptimizationRun
-from cyl_arm_ga.optimization import PrintLogger
-from cyl_arm_ga.optimization import SilentSink
-from cyl_arm_ga.pareto import config_of
-from cyl_arm_ga.pareto import PARETO_GENE_NAMES
-from cyl_arm_ga.pareto_run import ParetoRun
+from cyl_arm_ga.ise_search import ise_run
+from cyl_arm_ga.pareto_search import pareto_run
+from cyl_arm_ga.problems import config_of
+from cyl_arm_ga.problems import PARETO_GENE_NAMES
 from cyl_arm_ga.problems import RosProblem
 from cyl_arm_ga.problems import TwinProblem
+from cyl_arm_ga.run import PrintLogger
+from cyl_arm_ga.run import SilentSink
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_smc.laws import GENE_NAMES
@@ -71,25 +71,25 @@ class TuningResult:
 
     @classmethod
     def of(cls, run, record):
-        """The result of a finished OptimizationRun or ParetoRun and its result.json."""
+        """The result of a finished run.Run and its result.json."""
+        search = run.search
         pareto = run.objective == 'pareto'
         genes, config = record['best_genes'], None
         if genes is not None and pareto:
-            config = config_of([genes[n] for n in PARETO_GENE_NAMES], run.tuning.problem.scenario)
+            config = config_of([genes[n] for n in PARETO_GENE_NAMES], search.scenario)
         elif genes is not None:
-            config = run.config_of([genes[n] for n in GENE_NAMES])
-        history = run.history if pareto else run.ga.history
+            config = search.config_of([genes[n] for n in GENE_NAMES])
         return cls(objective=record['objective'], success=record['success'],
                    message=record['message'], stop_reason=record['stop_reason'],
                    chosen_config=config, front=record['front'],
-                   chosen=run.front.chosen if pareto else 0, history=history,
+                   chosen=search.front.chosen if pareto else 0, history=search.history,
                    generations=record['generations'], evaluations=record['evaluations'],
                    timing=record['timing'], verification=record['verification'],
                    directory=run.directory.given, record=record)
 
 
 class ProgressSink(SilentSink):
-    """A run's progress rows to a callable (or nowhere); optimization.SilentSink otherwise.
+    """A run's progress rows to a callable (or nowhere); run.SilentSink otherwise.
     A row holds what the optimizer's progress topics publish: generation, evaluations, best,
     mean, worst, elapsed_s, best_x (objective pareto: the chosen point's, with
     best_chattering, hypervolume, feasible and front_size)."""
@@ -109,12 +109,12 @@ class Tuning:
     def __init__(self, settings, progress=None, out=None, logger=None, sink=None,
                  workers=None):
         """The run of the objective asked for, or, to resume, of the checkpoint's objective.
-        `progress(row)` after every generation (or a `sink` as optimization.SilentSink);
+        `progress(row)` after every generation (or a `sink` as run.SilentSink);
         `out(line)` the display (default: none); `workers` as this module says."""
         sink = sink if sink is not None else ProgressSink(progress)
         out = out if out is not None else (lambda line: None)
         if resumed_objective(settings) == 'pareto':
-            self.run = ParetoRun(settings, out, sink=sink, logger=logger, workers=workers)
+            self.run = pareto_run(settings, out, sink=sink, logger=logger, workers=workers)
             return
         start = start_run(settings, logger or PrintLogger())
         pool = None
@@ -128,8 +128,7 @@ class Tuning:
         try:
             problem = (RosProblem(start.spec, pool) if start.settings.evaluation == 'ros'
                        else TwinProblem(start.spec))
-            self.run = OptimizationRun(problem, start, out, sink=sink, logger=logger,
-                                       pool=pool)
+            self.run = ise_run(problem, start, out, sink=sink, logger=logger, pool=pool)
         except BaseException:
             if pool is not None:
                 pool.close()

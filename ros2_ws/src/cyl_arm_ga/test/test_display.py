@@ -7,8 +7,8 @@ import re
 
 from cyl_arm_ga.divergences import diverged_cell
 from cyl_arm_ga.divergences import worst_reason
-from cyl_arm_ga.optimization import OptimizationRun
-from cyl_arm_ga.pareto_run import ParetoRun
+from cyl_arm_ga.ise_search import run_on_twin
+from cyl_arm_ga.pareto_search import pareto_run
 from cyl_arm_ga.settings import TuningSettings
 
 
@@ -59,7 +59,7 @@ def test_the_worst_reason_is_the_singular_inertia_then_the_state_bound():
 
 def test_diverged_individuals_of_objective_ise_are_counted_in_their_generations_row(tmp_path):
     # 1khz, seed 2: several individuals of the first generations leave the state bounds
-    run = OptimizationRun.on_twin(settings(tmp_path / 'ise', scenario='1khz', seed=2,
+    run = run_on_twin(settings(tmp_path / 'ise', scenario='1khz', seed=2,
                                            population_size=10, max_generations=4), out=str)
     shown = table(run_lines(run))
     assert sorted(shown) == [0, 1, 2, 3, 4]
@@ -82,7 +82,7 @@ def test_gain_sets_of_objective_pareto_that_diverge_on_a_plant_are_counted_too(t
     # 1khz has no actuator limits: seed 3's first generations hold gain sets that diverge
     values = settings(tmp_path / 'pareto', objective='pareto', scenario='1khz', plants=2,
                       population_size=12, max_generations=2, seed=3)
-    shown = table(run_lines(ParetoRun(values)))
+    shown = table(run_lines(pareto_run(values)))
     assert sorted(shown) == [0, 1, 2]
     diverged = rows_of(tmp_path / 'pareto' / 'diverged.csv')
     assert len(diverged) > 0

@@ -9,7 +9,7 @@ import pytest
 from rclpy.parameter import Parameter
 
 from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.optimization import OptimizationRun
+from cyl_arm_ga.ise_search import run_on_twin
 from cyl_arm_ga.optimizer_node import OptimizerNode
 from cyl_arm_ga.run_start import run_spec
 from cyl_arm_ga.settings import SettingsError
@@ -76,7 +76,7 @@ def test_a_bad_reference_is_refused_naming_the_parameter(tmp_path, values, messa
 
 def test_a_run_tunes_for_its_reference_and_a_resumed_run_keeps_it(tmp_path):
     reference = {'reference.amplitude': [0.5, 0.5, 0.5], 'reference.offset': [0.2, 0.0, 0.1]}
-    run = OptimizationRun.on_twin(twin_settings(tmp_path / 'run', **reference), out=str)
+    run = run_on_twin(twin_settings(tmp_path / 'run', **reference), out=str)
     run.open()
     result = run.run()
     run.close()
@@ -96,12 +96,12 @@ def test_a_run_tunes_for_its_reference_and_a_resumed_run_keeps_it(tmp_path):
     assert sines_of_parameters(parameters) == sines
     # A resumed run keeps the reference of its checkpoint, whatever it is given.
     settings = twin_settings(directory, max_generations=3, resume=True)
-    resumed = OptimizationRun.on_twin(settings, out=str)
-    assert resumed.spec.reference == sines
+    resumed = run_on_twin(settings, out=str)
+    assert resumed.search.spec.reference == sines
 
 
 def test_a_run_without_a_reference_writes_no_reference_into_best_gains(tmp_path):
-    run = OptimizationRun.on_twin(twin_settings(tmp_path / 'run'), out=str)
+    run = run_on_twin(twin_settings(tmp_path / 'run'), out=str)
     run.open()
     run.run()
     run.close()

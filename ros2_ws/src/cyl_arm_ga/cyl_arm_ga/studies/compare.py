@@ -235,12 +235,11 @@ def _deployment(args, output_dir):
     or of a tuning run on the twin, with its realtime check."""
     from dataclasses import asdict
 
-    from cyl_arm_ga.pareto import ParetoSettings
-    from cyl_arm_ga.pareto import tune_for_deployment
     from cyl_arm_ga.realtime_check import realtime_check
+    from cyl_arm_ga.settings import TuningSettings
     from cyl_arm_ga.studies.deployment import deployment_study
-    from cyl_arm_ga.studies.deployment import front_from_result
     from cyl_arm_ga.studies.deployment import front_from_run
+    from cyl_arm_ga.tuning import tune
     from cyl_arm_smc.presets import config_from_parameters
     from cyl_arm_smc.presets import parameters_from_file
     from cyl_arm_smc.presets import write_parameter_file
@@ -249,11 +248,13 @@ def _deployment(args, output_dir):
         chosen = config_from_parameters(parameters_from_file(path), source=path)
         front, source = front_from_run(args.deployment), f'`{path}`'
     else:
-        settings = ParetoSettings(seed=args.seed, **(QUICK_PARETO if args.quick else {}))
+        settings = TuningSettings(objective='pareto', seed=args.seed, verify='none',
+                                  output_dir=os.path.join(output_dir, 'deployment_tuning'),
+                                  **(QUICK_PARETO if args.quick else {}))
         _print(f'deployment: pareto tuning on the twin ({settings.population_size} × '
                f'{settings.max_generations} generations, {settings.plants} plants)')
-        result = tune_for_deployment(settings)
-        chosen, front = result.chosen_config, front_from_result(result, settings)
+        result = tune(settings)
+        chosen, front = result.chosen_config, front_from_run(result.directory)
         path = os.path.join(output_dir, 'deployment_gains.yaml')
         write_parameter_file(path, chosen, comment=f'compare --deployment: {result.message}')
         source = f'a pareto tuning run here, seed {args.seed}, `{path}`'

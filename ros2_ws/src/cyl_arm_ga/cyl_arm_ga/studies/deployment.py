@@ -103,10 +103,3 @@ def front_from_run(directory):
             'chattering_limit': result.get('chattering_limit'),
             'plants': result.get('plants'), 'plant_seed': result.get('plant_seed'),
             'directory': os.path.normpath(directory), 'command': result.get('command')}
-
-
-def front_from_result(result, settings):
-    """The same from a FrontResult of an in-process tuning (cyl_arm_ga.pareto)."""
-    return {'f': result.front_f.tolist(), 'chosen': result.chosen, 'presets': result.presets,
-            'chattering_limit': result.chattering_limit, 'plants': settings.plants,
-            'plant_seed': settings.plant_seed, 'directory': None}

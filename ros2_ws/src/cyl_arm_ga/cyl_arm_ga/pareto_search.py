@@ -1,9 +1,8 @@
-"""One `objective:=pareto` optimizer run: the deployment tuning (cyl_arm_ga.pareto) with the
-run directory, the per-generation display and progress topics, checkpoint and resume.
+"""Objective pareto's search: the deployment tuning (cyl_arm_ga.pareto, NSGA-II on a plant
+set) as a run.Run drives it, with its per-generation row and display, its checkpoint,
+history.csv, front.csv, the front figure, result.json and best_gains.yaml.
 
-Node-agnostic like optimization.OptimizationRun: it is given validated settings, the sink
-of its progress, a logger and, to evaluate or verify over ROS, the workers, all from the
-optimizer node. The search runs on the twin or, with evaluation 'ros', on the run's workers
+The search runs on the twin or, with evaluation 'ros', on the run's workers
 (spawned or attached; every pair of a gain set and a tuning plant one episode,
 problems.RosPlantSetProblem). With `verify` (default 'final') the chosen gains are run once
 more over ROS, on a sim + smc worker in lockstep on the nominal plant, and every metric is
@@ -23,10 +22,6 @@ from cyl_arm_ga.divergences import DivergenceLog
 from cyl_arm_ga.divergences import worst_reason
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.ga.ranking import hypervolume_2d
-from cyl_arm_ga.optimization import check_metrics
-from cyl_arm_ga.optimization import PrintLogger
-from cyl_arm_ga.optimization import SilentSink
-from cyl_arm_ga.optimization import VerificationError
 from cyl_arm_ga.pareto import OBJECTIVES
 from cyl_arm_ga.pareto import PARETO_GENE_NAMES
 from cyl_arm_ga.pareto import ParetoSettings
@@ -34,13 +29,18 @@ from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
 from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.problems import RosPlantSetProblem
+from cyl_arm_ga.run import check_metrics
+from cyl_arm_ga.run import HEADER_EVERY
+from cyl_arm_ga.run import PrintLogger
+from cyl_arm_ga.run import Run
+from cyl_arm_ga.run import Search
+from cyl_arm_ga.run import VerificationError
 from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.twin import twin_episode
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.scenarios import get_scenario
 
 
-HEADER_EVERY = 30
 # diverged: gain sets of the generation that diverged on at least one plant (each one a row
 # of diverged.csv), and the worst reason among them
 HISTORY_FIELDS = ('generation', 'evaluations', 'feasible', 'front_size', 'chosen_mean_ise',
@@ -51,56 +51,26 @@ RUN_SETTINGS = ('scenario', 'plants', 'plant_seed', 'chattering_limit', 'populat
                 'max_generations', 'max_evaluations', 'seed')
 
 
-class ParetoRun:
+class ParetoSearch(Search):
     objective = 'pareto'
 
-    def __init__(self, settings, out=print, sink=None, logger=None, workers=None):
-        """settings: TuningSettings (its `pareto`, or the checkpoint's to resume);
-        workers(scenario, namespaces, log_dir) starts the verification's WorkerPool (the
-        node's; needed when settings.verify is not 'none')."""
-        self.logger = logger if logger is not None else PrintLogger()
+    def __init__(self, pareto, directory, checkpoint=None, problem=None, workers=None):
+        """NSGA-II on the plant set of `pareto` (ParetoSettings), from `checkpoint` (None: a
+        new run) in `directory`; `problem` its ROS problem (None: on the twin); workers
+        (scenario, namespaces, log_dir) starts the verification's WorkerPool."""
+        self.pareto = pareto
         self.workers = workers
-        self.sink = sink if sink is not None else SilentSink()
-        self.settings = settings
-        self.pool = None
         self.verification = None
         self.front = None   # the FrontResult, once the search has ended
-        self.out = out
-        self.directory = RunDirectory(settings.output_dir)
-        self.directory.prepare(settings.resume)
-        # resuming a pareto run started as another objective: the checkpoint's settings
-        pareto, state, self.elapsed_before = settings.pareto or ParetoSettings(), None, 0.0
-        if settings.resume:
-            checkpoint = self.directory.read_checkpoint()
-            stored = checkpoint['settings']
-            changed = [k for k in RUN_SETTINGS if stored.get(k) != getattr(pareto, k)]
-            if changed:
-                self.logger.warning(
-                    f'resume: keeping the run\'s own {", ".join(changed)} from its checkpoint')
-            pareto = type(pareto)(**stored)
-            state, self.elapsed_before = checkpoint['nsga2'], checkpoint['elapsed_s']
-        self.pareto = pareto
-        try:
-            self.tuning = ParetoTuning(pareto, state=state, problem=self._problem(pareto))
-        except BaseException:
-            self.close()
-            raise
+        state = None if checkpoint is None else checkpoint['nsga2']
+        self.elapsed_before = 0.0 if checkpoint is None else checkpoint['elapsed_s']
+        self.tuning = ParetoTuning(pareto, state=state, problem=problem)
+        self.algorithm = self.tuning.moga
+        self.scenario = self.tuning.problem.scenario
         conventional = self.tuning.presets['conventional_smc']
         self.reference = (conventional['mean_ise'], conventional['mean_chattering'])
         self.history = [] if state is None else checkpoint['history']
-        self.divergences = DivergenceLog(self.directory, DIVERGED_FIELDS,
-                                         resume=state is not None)
-
-    def _problem(self, pareto):
-        """The plant set over ROS on the run's workers (evaluation ros); None: on the twin."""
-        if self.settings.evaluation != 'ros':
-            return None
-        if self.workers is None:
-            raise ValueError('evaluation over ROS needs the workers of a node')
-        scenario = get_scenario(pareto.scenario)
-        self.pool = self.workers(scenario, self.settings.worker_namespaces,
-                                 self.directory.path)
-        return RosPlantSetProblem(scenario, pareto.plants, pareto.plant_seed, self.pool)
+        self.divergences = DivergenceLog(directory, DIVERGED_FIELDS, resume=state is not None)
 
     def open(self):
         """Start the verification worker, unless the plant set's workers are running."""
@@ -108,18 +78,13 @@ class ParetoRun:
         if s.verify != 'none' and self.pool is None:
             if self.workers is None:
                 raise ValueError('verify over ROS needs the workers of a node')
-            self.pool = self.workers(self.tuning.problem.scenario,
-                                     s.worker_namespaces[:1], self.directory.path)
-
-    def close(self):
-        pool, self.pool = self.pool, None
-        if pool is not None:
-            pool.close()
+            self.run.pool = self.workers(self.scenario, s.worker_namespaces[:1],
+                                         self.directory.path)
 
     def verify(self, config):
         """The chosen gains over ROS against the twin, nominal plant: metrics to 1e-9."""
         self.pool.wait_ready()
-        spec = EpisodeSpec(self.tuning.problem.scenario, config)
+        spec = EpisodeSpec(self.scenario, config)
         (ros,) = self.pool.evaluate([spec])
         twin = twin_episode(spec)
         check = {'ros_ise': ros.metrics.get('ise'), 'twin_ise': twin.metrics['ise'],
@@ -133,30 +98,49 @@ class ParetoRun:
             f'largest relative difference {check["max_relative_difference"]:.2g}')
         return check
 
-    def run(self):
-        started = self.search_started = time.monotonic()
-        p, limit = self.pareto, self.tuning.chattering_limit
-        self.out(f'cyl_arm optimizer: objective pareto, scenario {p.scenario}, {p.plants} '
-                 f'tuning plants (seed {p.plant_seed}), chattering_limit {limit:.4g}, '
-                 f'population {p.population_size}, seed {p.seed}, run directory '
-                 f'{self.directory.given}')
+    # -- one generation, as run.Run asks ---------------------------------------------------
+    def before_search(self):
+        """The plant set's workers ready (evaluation ros); the verification's start with the
+        search and are waited for at its end."""
+        self.search_started = time.monotonic()
         if self.settings.evaluation == 'ros':
             self.pool.wait_ready()
-        while not self.tuning.done:
-            generation = self.tuning.step()
-            elapsed = self.elapsed_before + time.monotonic() - started
-            row = self._row(generation, elapsed)
-            self.history.append(row)
-            self.report(row)
-            self.directory.write_checkpoint({
-                'objective': self.objective,
-                'settings': {k: getattr(p, k) for k in RUN_SETTINGS},
+
+    def opening_line(self):
+        p, limit = self.pareto, self.tuning.chattering_limit
+        return (f'cyl_arm optimizer: objective pareto, scenario {p.scenario}, {p.plants} '
+                f'tuning plants (seed {p.plant_seed}), chattering_limit {limit:.4g}, '
+                f'population {p.population_size}, seed {p.seed}, run directory '
+                f'{self.directory.given}')
+
+    def evaluate(self, X):
+        return self.tuning.problem(X)
+
+    def tell(self, X, evaluation):
+        self.tuning.tell(X, evaluation)
+
+    def row(self, X, evaluation, elapsed):
+        row = self._row(self.algorithm.history[-1], elapsed)
+        self.history.append(row)
+        return row
+
+    def after_generation(self, row, best_before):
+        pass
+
+    def checkpoint(self, elapsed):
+        return {'objective': self.objective,
+                'settings': {k: getattr(self.pareto, k) for k in RUN_SETTINGS},
                 'nsga2': self.tuning.state_dict(), 'elapsed_s': elapsed,
-                'history': self.history})
-            self.directory.write_rows('history.csv', HISTORY_FIELDS,
-                                      [history_line(r) for r in self.history])
-            self.divergences.write()
-        self.out(f'nsga-ii stopped because {self.tuning.moga.message}.')
+                'history': self.history}
+
+    def write_history(self):
+        self.directory.write_rows('history.csv', HISTORY_FIELDS,
+                                  [history_line(r) for r in self.history])
+
+    def stopped_line(self):
+        return f'nsga-ii stopped because {self.algorithm.message}.'
+
+    def finish(self, started):
         return self.write_results(self.elapsed_before + time.monotonic() - started)
 
     def _divergence_columns(self, generation):
@@ -360,3 +344,42 @@ def pareto_summary(result, directory):
               f'  ros2 run cyl_arm_smc smc --ros-args --params-file '
               f'{os.path.join(directory, "best_gains.yaml")}']
     return '\n'.join(lines)
+
+
+def resumed_pareto(settings, directory, logger):
+    """(ParetoSettings, checkpoint) a pareto run starts from: the settings' and None, or to
+    resume, the checkpoint's own (with a warning naming those given otherwise) and it."""
+    # resuming a pareto run started as another objective: the checkpoint's settings
+    pareto = settings.pareto or ParetoSettings()
+    if not settings.resume:
+        return pareto, None
+    checkpoint = directory.read_checkpoint()
+    stored = checkpoint['settings']
+    changed = [k for k in RUN_SETTINGS if stored.get(k) != getattr(pareto, k)]
+    if changed:
+        logger.warning(f'resume: keeping the run\'s own {", ".join(changed)} from its checkpoint')
+    return type(pareto)(**stored), checkpoint
+
+
+def pareto_run(settings, out=print, sink=None, logger=None, workers=None):
+    """The Run of a deployment tuning. settings: TuningSettings (its `pareto`, or the
+    checkpoint's to resume); workers(scenario, namespaces, log_dir) starts a WorkerPool
+    (the node's; needed for evaluation ros or a verify that is not 'none')."""
+    logger = logger if logger is not None else PrintLogger()
+    directory = RunDirectory(settings.output_dir)
+    directory.prepare(settings.resume)
+    pareto, checkpoint = resumed_pareto(settings, directory, logger)
+    pool = problem = None
+    try:
+        if settings.evaluation == 'ros':
+            if workers is None:
+                raise ValueError('evaluation over ROS needs the workers of a node')
+            scenario = get_scenario(pareto.scenario)
+            pool = workers(scenario, settings.worker_namespaces, directory.path)
+            problem = RosPlantSetProblem(scenario, pareto.plants, pareto.plant_seed, pool)
+        search = ParetoSearch(pareto, directory, checkpoint, problem, workers)
+    except BaseException:
+        if pool is not None:
+            pool.close()
+        raise
+    return Run(search, directory, settings, out=out, sink=sink, logger=logger, pool=pool)

@@ -1,17 +1,14 @@
-"""One optimizer run, from the first generation (or a checkpoint) to the result files.
+"""Objective ise's search: the GA (cyl_arm_ga.ga) on the ISE of one EpisodeSpec, the
+paper's tuning (SPEC 5), as a run.Run drives it.
 
-Node-agnostic: tuning.Tuning (which `tune()` and the optimizer node use) gives it the problem that
-evaluates every generation (cyl_arm_ga.problems: a TwinProblem or a RosProblem of the run's
-EpisodeSpec, the one value that says what every episode runs, on the twin and over ROS
-alike), where the run starts (run_start: directory, settings, checkpoint), the sink of its
-progress, a logger and, when the run verifies or records over ROS, its workers. A run on
-the twin alone needs no ROS at all (OptimizationRun.on_twin). The GA itself
-(cyl_arm_ga.ga) knows nothing of ROS.
+Its problem is a TwinProblem or a RosProblem of the run's EpisodeSpec (cyl_arm_ga.problems),
+the one value that says what every episode runs, on the twin and over ROS alike; it starts
+where run_start says (directory, settings, checkpoint). Over ROS it records the episodes
+into the run bag (record 'all'), verifies the best gains against the twin (verify
+'improvements' or 'final'), and writes result.json and best_gains.yaml.
 """
 
 import math
-import os
-import sys
 import time
 
 import numpy as np
@@ -21,11 +18,15 @@ from cyl_arm_ga.divergences import DivergenceLog
 from cyl_arm_ga.divergences import worst_reason
 from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.ga import GA
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.problems import RosProblem
 from cyl_arm_ga.problems import TwinProblem
+from cyl_arm_ga.run import check_metrics
+from cyl_arm_ga.run import HEADER_EVERY
+from cyl_arm_ga.run import PrintLogger
+from cyl_arm_ga.run import Run
+from cyl_arm_ga.run import Search
+from cyl_arm_ga.run import VerificationError
 from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import deployment_warning
@@ -36,179 +37,95 @@ from cyl_arm_smc.presets import load_preset
 from cyl_arm_smc.reference import sine_parameters
 
 
-VERIFY_TOLERANCE = 1e-9
-HEADER_EVERY = 30  # generations, as MATLAB's iterative display
-
-
-class VerificationError(Exception):
-    """The same episode gave different metrics over ROS and on the twin."""
-
-
-def check_metrics(ros, twin):
-    """The largest relative difference between the metrics of an episode over ROS and on
-    the twin; VerificationError when it exceeds VERIFY_TOLERANCE."""
-    differences = {m: relative_difference(ros.metrics[m], twin.metrics[m]) for m in METRICS}
-    worst = max(differences, key=differences.get)
-    if differences[worst] > VERIFY_TOLERANCE:
-        raise VerificationError(
-            f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
-            f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
-    return differences[worst]
-
-
-class PrintLogger:
-    """A logger for a run given none: warnings and errors to stderr, the rest dropped."""
-
-    def info(self, text):
-        pass
-
-    debug = info
-
-    def warning(self, text):
-        print(f'[WARN] {text}', file=sys.stderr)
-
-    error = warning
-
-
-class SilentSink:
-    """Where a run reports its progress when nobody publishes it (a GA inside a study): its
-    `out` lines only. A sink has `progress(row)`, `episode(marker)` (an std_msgs/String) and
-    `topic(key)`, the topic name under which the bag files a progress key or 'episode'."""
-
-    def progress(self, row):
-        pass
-
-    def episode(self, marker):
-        pass
-
-    def topic(self, key):
-        return f'/{key}'
-
-
-class OptimizationRun:
+class GASearch(Search):
     objective = 'ise'
 
-    def __init__(self, problem, start, out=print, sink=None, logger=None, pool=None):
-        """A GA run on `problem` (a TwinProblem or RosProblem of start.spec, or any problem
-        of cyl_arm_ga.problems) from `start` (start_run). `pool` (ros_evaluation.WorkerPool,
-        the run owns and closes it) serves the verification and the recording over ROS;
-        progress goes to `sink` (the optimizer node's topics, by default nowhere)."""
+    def __init__(self, problem, start):
+        """The GA on `problem` (a TwinProblem or RosProblem of start.spec, or any problem of
+        cyl_arm_ga.problems) from `start` (run_start.start_run)."""
         self.problem = problem
         self.spec = problem.spec
         self.scenario = self.spec.scenario
-        self.pool = pool
-        self.out = out
-        self.sink = sink if sink is not None else SilentSink()
-        self.logger = logger if logger is not None else PrintLogger()
-        self.directory = start.directory
-        self.settings = settings = start.settings
+        settings = start.settings
+        self.records = settings.record != 'none'
         if start.checkpoint is not None:
-            self.ga = GA.from_state_dict(start.checkpoint['ga'])
+            self.algorithm = self.ga = GA.from_state_dict(start.checkpoint['ga'])
             self.elapsed_before = start.checkpoint['elapsed_s']
             self.verified = start.checkpoint.get('verified', [])
         else:
-            self.ga = GA(settings.ga)
+            self.algorithm = self.ga = GA(settings.ga)
             self.elapsed_before = 0.0
             self.verified = []
-        self.bag = None
-        self.recorder = None
         self.episodes_recorded = 0
         self.timing = {}
         self.divergences = DivergenceLog(
-            self.directory, ('where', 'reason', 'diverged_at', 'fitness', *GENE_NAMES),
+            start.directory, ('where', 'reason', 'diverged_at', 'fitness', *GENE_NAMES),
             resume=start.checkpoint is not None)
         self._diverged = []   # this generation's: (individual, where, episode, genes)
 
-    @classmethod
-    def on_twin(cls, settings, out=print, logger=None):
-        """A run that needs no ROS (evaluation twin, verify and record none), e.g. a study's."""
-        start = start_run(settings, logger or PrintLogger())
-        if start.needs_ros:
-            raise ValueError('a run on the twin alone needs evaluation twin, verify none and '
-                             'record none')
-        return cls(TwinProblem(start.spec), start, out=out, logger=logger)
+    @property
+    def history(self):
+        return self.ga.history
 
-    # -- resources -------------------------------------------------------------------------
-    def open(self):
-        s = self.settings
-        if s.record != 'none':
-            self._open_bag()
-
-    def _open_bag(self):
-        from cyl_arm_bag import BagWriter
-        from cyl_arm_bag import reindex
-        name, n = 'bag', 0
-        while os.path.isdir(self.directory.file(name)):
-            path = self.directory.file(name)
-            if not os.path.isfile(os.path.join(path, 'metadata.yaml')):
-                reindex(path)  # a killed run's bag: recover it, then start another
-                self.logger.info(f'recovered the bag of the interrupted run: {path}')
-            n += 1
-            name = f'bag_resumed_{n}'
-        self.bag = BagWriter(self.directory.file(name), flush_interval=1.0,
-                             custom_data={'cyl_arm.scenario': self.scenario.name,
-                                          'cyl_arm.seed': str(self.settings.seed)})
-
-    def _start_recorder(self):
-        from cyl_arm_ga.recording import WorkerTap  # rclpy: a run on the twin needs none
-        self.recorder = WorkerTap(self.pool.node.context, self.bag, list(self.pool.runners),
-                                  parameter_events=True)
-        self.recorder.open(self.pool.executor.spin_once, self.logger)
-
-    def close(self):
-        """Close the recorder, the workers and the bag, each even if another one fails."""
-        for name, what in (('recorder', 'recording'), ('pool', 'workers'), ('bag', 'run bag')):
-            resource = getattr(self, name)
-            setattr(self, name, None)
-            if resource is None:
-                continue
-            try:
-                resource.close()
-            except OSError as error:  # a full disk: the bag stays as a killed run's would
-                self.logger.error(
-                    f'could not close the {what} ({error}); a bag left without '
-                    f'metadata.yaml is recovered by `resume` (or reindex)')
-
-    # -- the run ---------------------------------------------------------------------------
     def config_of(self, genes):
         """The ControllerConfig of a gain set in this run (law, φ, torque limit)."""
         return self.spec.with_genes(genes).controller
 
-    def run(self):
-        started = time.monotonic()
-        ga, s = self.ga, self.settings
+    # -- one generation, as run.Run asks ---------------------------------------------------
+    def before_search(self):
+        """The workers ready (and recording, with record 'all') before the first episode."""
+        self.started = time.monotonic()
         if self.pool is not None:
             self.pool.wait_ready()
-            if self.bag is not None and s.record == 'all':
-                self._start_recorder()
-        search_started = time.monotonic()
-        self.out(f'cyl_arm optimizer: scenario {self.scenario.name}, law {s.law}, '
-                 f'evaluation {s.evaluation}, seed {s.seed}, run directory '
-                 f'{self.directory.given}')
-        while not ga.done:
-            best_before = ga.best_f
-            population = ga.ask()
-            fitness = self.evaluate(population)
-            ga.tell(fitness)
-            elapsed = self.elapsed_before + time.monotonic() - started
-            row = dict(ga.history[-1], elapsed_s=elapsed, **self._divergence_columns(fitness))
-            ga.history[-1] = row
-            self.report(row)
-            if s.verify == 'improvements' and ga.best_f < best_before:
-                self.verify(ga.best_x, record=s.record == 'all')
-            self.directory.write_checkpoint({
-                'settings': {k: s.value(k) for k in SETTINGS_OF_THE_RUN}, 'ga': ga.state_dict(),
-                'elapsed_s': elapsed, 'verified': self.verified})
-            self.directory.write_history(ga.history)
-            self.divergences.write()
-        self.out(f'ga stopped because {ga.message}.')
-        # Where the run's seconds went, for the closing lines (summary).
-        self.timing = {'workers_ready_s': search_started - started,
-                       'search_s': time.monotonic() - search_started}
+            if self.bag is not None and self.settings.record == 'all':
+                self.run.start_recorder()
+        self.search_started = time.monotonic()
+
+    def opening_line(self):
+        s = self.settings
+        return (f'cyl_arm optimizer: scenario {self.scenario.name}, law {s.law}, '
+                f'evaluation {s.evaluation}, seed {s.seed}, run directory '
+                f'{self.directory.given}')
+
+    def best(self):
+        return self.ga.best_f
+
+    def tell(self, population, fitness):
+        self.ga.tell(fitness)
+
+    def row(self, population, fitness, elapsed):
+        """The GA's history row of the generation, with its time and divergences."""
+        row = dict(self.ga.history[-1], elapsed_s=elapsed,
+                   **self._divergence_columns(fitness))
+        self.ga.history[-1] = row
+        return row
+
+    def after_generation(self, row, best_before):
+        s = self.settings
+        if s.verify == 'improvements' and self.ga.best_f < best_before:
+            self.verify(self.ga.best_x, record=s.record == 'all')
+
+    def checkpoint(self, elapsed):
+        s = self.settings
+        return {'settings': {k: s.value(k) for k in SETTINGS_OF_THE_RUN},
+                'ga': self.ga.state_dict(), 'elapsed_s': elapsed, 'verified': self.verified}
+
+    def write_history(self):
+        self.directory.write_history(self.ga.history)
+
+    def stopped_line(self):
+        return f'ga stopped because {self.ga.message}.'
+
+    def finish(self, started):
+        """Where the run's seconds went (for the closing lines), the final verification
+        over ROS, the result files."""
+        s = self.settings
+        self.timing = {'workers_ready_s': self.search_started - started,
+                       'search_s': time.monotonic() - self.search_started}
         final = None
         if s.verify != 'none' or s.record != 'none':
             verify_started = time.monotonic()
-            final = self.verify(ga.best_x, record=True)
+            final = self.verify(self.ga.best_x, record=True)
             self.timing['verification_s'] = time.monotonic() - verify_started
         wall = self.elapsed_before + time.monotonic() - started
         return self.write_results(wall, final)
@@ -280,7 +197,7 @@ class OptimizationRun:
         spec = self.spec.with_genes(genes)
         config = spec.controller
         if record and self.bag is not None and self.recorder is None:
-            self._start_recorder()
+            self.run.start_recorder()
         recording = record and self.recorder is not None
         (ros,) = self.pool.evaluate([spec], publish_diagnostics=record,
                                     on_episode=self._mark_episode if recording else None,
@@ -374,3 +291,18 @@ class OptimizationRun:
                              'ros2 run cyl_arm_smc smc --ros-args --params-file '
                              'best_gains.yaml']), reference=reference)
         return result
+
+
+def ise_run(problem, start, out=print, sink=None, logger=None, pool=None):
+    """The Run of the GA on `problem` from `start` (see GASearch and run.Run)."""
+    return Run(GASearch(problem, start), start.directory, start.settings, out=out, sink=sink,
+               logger=logger, pool=pool)
+
+
+def run_on_twin(settings, out=print, logger=None):
+    """A run that needs no ROS (evaluation twin, verify and record none), e.g. a study's."""
+    start = start_run(settings, logger or PrintLogger())
+    if start.needs_ros:
+        raise ValueError('a run on the twin alone needs evaluation twin, verify none and '
+                         'record none')
+    return ise_run(TwinProblem(start.spec), start, out=out, logger=logger)
