@@ -21,12 +21,10 @@ from cyl_arm_ga.ga import GA
 from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.problems import RosProblem
 from cyl_arm_ga.problems import TwinProblem
-from cyl_arm_ga.run import check_metrics
 from cyl_arm_ga.run import HEADER_EVERY
 from cyl_arm_ga.run import PrintLogger
 from cyl_arm_ga.run import Run
 from cyl_arm_ga.run import Search
-from cyl_arm_ga.run import VerificationError
 from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
 from cyl_arm_ga.run_start import start_run
 from cyl_arm_ga.run_summary import deployment_warning
@@ -199,24 +197,18 @@ class GASearch(Search):
         if record and self.bag is not None and self.recorder is None:
             self.run.start_recorder()
         recording = record and self.recorder is not None
-        (ros,) = self.pool.evaluate([spec], publish_diagnostics=record,
-                                    on_episode=self._mark_episode if recording else None,
-                                    on_spin=self.recorder.drain if recording else None)
+        gains = genes_dict(config.genes)
+        ros, twin, difference = self.run.verify(
+            spec, f'for {gains}', publish_diagnostics=record,
+            on_episode=self._mark_episode if recording else None,
+            on_spin=self.recorder.drain if recording else None)
         drain_started = time.monotonic()
         if record and self.recorder is not None:
             self.recorder.drain_until_quiet()
         self.timing['recording_drain_s'] = time.monotonic() - drain_started
         self.timing['recorded'] = recording
-        twin = twin_episode(spec)
-        check = {'gains': genes_dict(config.genes), 'ros_fitness': ros.fitness,
-                 'twin_fitness': twin.fitness, 'max_relative_difference': 0.0}
-        if (ros.diverged, ros.reason, ros.diverged_at) != (twin.diverged, twin.reason,
-                                                           twin.diverged_at):
-            raise VerificationError(
-                f'over ROS diverged={ros.diverged} ({ros.reason} at {ros.diverged_at}), on '
-                f'the twin diverged={twin.diverged} ({twin.reason} at {twin.diverged_at}) '
-                f'for {check["gains"]}')
-        check['max_relative_difference'] = check_metrics(ros, twin)
+        check = {'gains': gains, 'ros_fitness': ros.fitness, 'twin_fitness': twin.fitness,
+                 'max_relative_difference': difference}
         self.verified.append(check)
         self.logger.info(
             f'verified over ROS: fitness {ros.fitness:.10g}, twin {twin.fitness:.10g}, '

@@ -29,14 +29,11 @@ from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto_figures import front_figure
 from cyl_arm_ga.problems import genes_dict
 from cyl_arm_ga.problems import RosPlantSetProblem
-from cyl_arm_ga.run import check_metrics
 from cyl_arm_ga.run import HEADER_EVERY
 from cyl_arm_ga.run import PrintLogger
 from cyl_arm_ga.run import Run
 from cyl_arm_ga.run import Search
-from cyl_arm_ga.run import VerificationError
 from cyl_arm_ga.run_directory import RunDirectory
-from cyl_arm_ga.twin import twin_episode
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.scenarios import get_scenario
 
@@ -84,15 +81,10 @@ class ParetoSearch(Search):
     def verify(self, config):
         """The chosen gains over ROS against the twin, nominal plant: metrics to 1e-9."""
         self.pool.wait_ready()
-        spec = EpisodeSpec(self.scenario, config)
-        (ros,) = self.pool.evaluate([spec])
-        twin = twin_episode(spec)
+        ros, twin, difference = self.run.verify(EpisodeSpec(self.scenario, config),
+                                                'for the chosen gains')
         check = {'ros_ise': ros.metrics.get('ise'), 'twin_ise': twin.metrics['ise'],
-                 'max_relative_difference': 0.0, 'plant': 'nominal'}
-        if ros.diverged != twin.diverged:
-            raise VerificationError(f'over ROS diverged={ros.diverged}, on the twin '
-                                    f'diverged={twin.diverged} for the chosen gains')
-        check['max_relative_difference'] = check_metrics(ros, twin)
+                 'max_relative_difference': difference, 'plant': 'nominal'}
         self.logger.info(
             f'verified over ROS: ISE {check["ros_ise"]:.10g}, twin {check["twin_ise"]:.10g}, '
             f'largest relative difference {check["max_relative_difference"]:.2g}')

@@ -20,6 +20,7 @@ import time
 
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.twin import twin_episode
 
 
 VERIFY_TOLERANCE = 1e-9
@@ -40,6 +41,18 @@ def check_metrics(ros, twin):
             f'{worst} over ROS {ros.metrics[worst]!r} != twin {twin.metrics[worst]!r} '
             f'(relative difference {differences[worst]:.3g} > {VERIFY_TOLERANCE})')
     return differences[worst]
+
+
+def compare_episodes(ros, twin, what):
+    """The largest relative difference between the metrics of the same episode over ROS
+    and on the twin (`what`: which gains, for the message); VerificationError when they
+    diverge differently or a metric differs by more than VERIFY_TOLERANCE."""
+    if (ros.diverged, ros.reason, ros.diverged_at) != (twin.diverged, twin.reason,
+                                                       twin.diverged_at):
+        raise VerificationError(
+            f'over ROS diverged={ros.diverged} ({ros.reason} at {ros.diverged_at}), on '
+            f'the twin diverged={twin.diverged} ({twin.reason} at {twin.diverged_at}) {what}')
+    return check_metrics(ros, twin)
 
 
 class PrintLogger:
@@ -189,6 +202,14 @@ class Run:
                 self.logger.error(
                     f'could not close the {what} ({error}); a bag left without '
                     f'metadata.yaml is recovered by `resume` (or reindex)')
+
+    def verify(self, spec, what, **options):
+        """(over ROS, on the twin, largest relative difference) of the episode of `spec` on
+        the run's workers (`options` those of WorkerPool.evaluate) and on the twin, checked
+        by compare_episodes."""
+        (ros,) = self.pool.evaluate([spec], **options)
+        twin = twin_episode(spec)
+        return ros, twin, compare_episodes(ros, twin, what)
 
     def run(self):
         """Every generation to the algorithm's end, then the result files; result.json's
