@@ -12,6 +12,7 @@ from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.problems import ChatteringWeightedProblem
+from cyl_arm_ga.problems import PlantSetProblem
 from cyl_arm_ga.problems import TwinProblem
 from cyl_arm_ga.twin import Twin
 from cyl_arm_ga.twin import twin_episode
@@ -70,6 +71,19 @@ def test_the_chattering_weighted_problem_wraps_the_whole_episodes_of_another(spe
     assert weighted.fitness[0] > unweighted.fitness[0]
     with pytest.raises(ValueError, match='weights must be >= 0'):
         ChatteringWeightedProblem(inner, -1.0)
+
+
+def test_a_plant_set_evaluation_holds_the_mean_objectives_and_the_plants_diverged_on():
+    problem = PlantSetProblem('1khz_quick', plants=3, plant_seed=1)
+    X = np.array([[*CONVENTIONAL.genes, 0.05], [*TABLE2.genes, 0.0]])
+    evaluation = problem(X)
+    per_plant = evaluation.plant_set
+    assert per_plant.ise.shape == (2, 3)
+    np.testing.assert_array_equal(evaluation.objectives, np.column_stack(
+        [per_plant.ise.mean(axis=1), per_plant.chattering.mean(axis=1)]))
+    assert evaluation.violation.tolist() == [0.0, 3.0]   # Table 2 diverges on every plant
+    assert evaluation.diverged.tolist() == [False, True]
+    np.testing.assert_array_equal(evaluation.fitness, evaluation.objectives[:, 0])
 
 
 def test_a_spec_takes_the_tighter_torque_limit_and_the_scenarios_plant():
