@@ -98,6 +98,7 @@ class Search:
     -> result.json's dict."""
 
     run = None
+    records = False   # whether the run keeps a bag (objective ise, record not 'none')
 
     @property
     def out(self):
@@ -122,8 +123,6 @@ class Search:
     @property
     def settings(self):
         return self.run.settings
-
-    records = False   # whether the run keeps a bag (objective ise, record not 'none')
 
     @property
     def bag(self):
