@@ -84,6 +84,10 @@ class SilentSink:
         return f'/{key}'
 
 
+def _of_the_run(name):
+    return property(lambda search: getattr(search.run, name), doc=f"The run's {name}.")
+
+
 class Search:
     """The part of a run that depends on its objective; a Run drives it. It reaches the
     run's display, sink, logger, directory, settings and workers through `run`.
@@ -100,37 +104,14 @@ class Search:
     run = None
     records = False   # whether the run keeps a bag (objective ise, record not 'none')
 
-    @property
-    def out(self):
-        return self.run.out
-
-    @property
-    def sink(self):
-        return self.run.sink
-
-    @property
-    def logger(self):
-        return self.run.logger
-
-    @property
-    def pool(self):
-        return self.run.pool
-
-    @property
-    def directory(self):
-        return self.run.directory
-
-    @property
-    def settings(self):
-        return self.run.settings
-
-    @property
-    def bag(self):
-        return self.run.bag
-
-    @property
-    def recorder(self):
-        return self.run.recorder
+    out = _of_the_run('out')
+    sink = _of_the_run('sink')
+    logger = _of_the_run('logger')
+    pool = _of_the_run('pool')
+    directory = _of_the_run('directory')
+    settings = _of_the_run('settings')
+    bag = _of_the_run('bag')
+    recorder = _of_the_run('recorder')
 
     def best(self):
         """What after_generation compares the generation's result with (None: nothing)."""
