@@ -16,7 +16,7 @@ form, none of the nodes' own QoS choices. `ping` prints one JSON line: the round
 microseconds of each repeat (`count` exchanges after `warmup` untimed ones).
 
 `--wire objects` (the default) publishes and receives rclpy message objects; `--wire raw`
-sends the same two messages as CDR bytes packed once (cyl_arm_sim.wire, the bytes the
+sends the same two messages as CDR bytes packed once (cyl_arm_interface.wire, the bytes the
 lockstep nodes send: the JointState as the sim writes it, the command with its stamp
 label) and subscribes raw, nobody reading what arrives: the transport alone, the limit of
 any loop that exchanges these two messages over rclpy.
@@ -36,9 +36,9 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_sim.interface import command_label
-from cyl_arm_sim.interface import STATE_WIRE
-from cyl_arm_sim.wire import pack_float64_array
+from cyl_arm_interface.topics import command_label
+from cyl_arm_interface.topics import STATE_WIRE
+from cyl_arm_interface.wire import pack_float64_array
 
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -11,7 +11,7 @@ messages (JointState out, Float64MultiArray back), one round trip per step, on e
 and each wire (rclpy message objects; raw CDR bytes). Each step is taken against the fastest
 ping-pong of message objects of the same repeat (the target's baseline: the fastest plain
 ping-pong) and, in a second row, against the fastest raw one (the transport alone: the
-nodes send and read raw bytes, cyl_arm_sim.wire). The sessions stay up for the whole figure
+nodes send and read raw bytes, cyl_arm_interface.wire). The sessions stay up for the whole figure
 and their rounds are interleaved (ping-pong, episode, ping-pong, ...), so that each ratio
 compares measurements taken seconds apart on the same load.
 """

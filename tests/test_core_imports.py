@@ -11,13 +11,16 @@ import sys
 import pytest
 
 import cyl_arm_ga
+import cyl_arm_interface
+import cyl_arm_model
 import cyl_arm_sim
 import cyl_arm_smc
 
 
-CORES = ('cyl_arm_sim.model', 'cyl_arm_sim.integrator', 'cyl_arm_sim.scenarios',
-         'cyl_arm_smc.reference', 'cyl_arm_smc.laws', 'cyl_arm_ga.metrics', 'cyl_arm_ga.twin',
-         'cyl_arm_ga.episode', 'cyl_arm_ga.problems')
+CORES = ('cyl_arm_model.dynamics', 'cyl_arm_interface.wire', 'cyl_arm_interface.parameters',
+         'cyl_arm_sim.integrator', 'cyl_arm_sim.scenarios', 'cyl_arm_smc.reference',
+         'cyl_arm_smc.laws', 'cyl_arm_ga.metrics', 'cyl_arm_ga.twin', 'cyl_arm_ga.episode',
+         'cyl_arm_ga.problems')
 
 # Imports every core, optionally runs a short episode through them (numba compiles or loads
 # from its cache lazily, so the call paths are exercised too), then lists the forbidden
@@ -46,7 +49,8 @@ print(json.dumps(forbidden))
 def package_roots():
     """Where the cores are imported from in this session (install space or source tree)."""
     roots = [os.path.dirname(os.path.dirname(package.__file__))
-             for package in (cyl_arm_sim, cyl_arm_smc, cyl_arm_ga)]
+             for package in (cyl_arm_model, cyl_arm_interface, cyl_arm_sim, cyl_arm_smc,
+                             cyl_arm_ga)]
     return os.pathsep.join(roots + [os.environ.get('PYTHONPATH', '')])
 
 

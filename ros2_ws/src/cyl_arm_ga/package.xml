@@ -7,6 +7,8 @@
   <maintainer email="maintainers@cyl-arm.dev">cyl_arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>cyl_arm_interface</exec_depend>
+  <exec_depend>cyl_arm_model</exec_depend>
   <exec_depend>cyl_arm_sim</exec_depend>
   <exec_depend>cyl_arm_smc</exec_depend>
   <exec_depend>cyl_arm_bag</exec_depend>
@@ -18,6 +20,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

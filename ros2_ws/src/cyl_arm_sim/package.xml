@@ -3,11 +3,14 @@
 <package format="3">
   <name>cyl_arm_sim</name>
   <version>0.1.0</version>
-  <description>Dynamic model of the 3-DOF cylindrical (RPP) arm and its simulator node.</description>
+  <description>The plant: the 3-DOF cylindrical (RPP) arm integrated in sampled time, its scenarios and its simulator node.</description>
   <maintainer email="maintainers@cyl-arm.dev">cyl_arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>cyl_arm_interface</exec_depend>
+  <exec_depend>cyl_arm_model</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -20,7 +20,8 @@ setup(
     zip_safe=True,
     maintainer='cyl_arm maintainers',
     maintainer_email='maintainers@cyl-arm.dev',
-    description='Dynamic model of the 3-DOF cylindrical (RPP) arm and its simulator node.',
+    description='The plant: the 3-DOF cylindrical (RPP) arm integrated in sampled time, its '
+                'scenarios and its simulator node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -7,7 +7,8 @@
   <maintainer email="maintainers@cyl-arm.dev">cyl_arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>cyl_arm_sim</exec_depend>
+  <exec_depend>cyl_arm_interface</exec_depend>
+  <exec_depend>cyl_arm_model</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -24,7 +24,7 @@ import numpy as np
 
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
 from cyl_arm_ga.metrics import episode_metrics
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.scenarios import Scenario
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.reference import reference_samples

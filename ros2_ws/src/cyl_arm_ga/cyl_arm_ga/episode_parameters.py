@@ -8,7 +8,7 @@ from rcl_interfaces.msg import Parameter
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.msg import ParameterValue
 
-from cyl_arm_sim.scenarios import limits_parameter
+from cyl_arm_interface.parameters import limits_parameter
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import Sine
 from cyl_arm_smc.reference import sine_parameters

@@ -25,7 +25,7 @@ from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import Twin
-from cyl_arm_sim.model import MODELS
+from cyl_arm_model.dynamics import MODELS
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import load_scenarios

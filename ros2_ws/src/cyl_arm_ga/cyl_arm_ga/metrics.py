@@ -10,7 +10,7 @@ the ROS episodes (from the recorded JointState stream) and the twin (from its tr
 
 import numpy as np
 
-from cyl_arm_sim.model import jit
+from cyl_arm_model.dynamics import jit
 
 
 DIVERGED_FITNESS = 1e6

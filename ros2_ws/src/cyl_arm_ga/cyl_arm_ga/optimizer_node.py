@@ -40,7 +40,7 @@ from cyl_arm_ga.settings import TuningSettings
 from cyl_arm_ga.stop_signals import Stop
 from cyl_arm_ga.stop_signals import StopSignals
 from cyl_arm_ga.tuning import Tuning
-from cyl_arm_sim.spin import make_executor
+from cyl_arm_interface.spin import make_executor
 from cyl_arm_smc.laws import GENE_NAMES
 
 

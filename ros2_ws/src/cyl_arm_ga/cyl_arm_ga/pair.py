@@ -10,8 +10,8 @@ The optimizer starts its workers this way (`-p compose_workers:=false`: a `sim` 
 `smc` process each), and so does the `worker` executable (`--separate`: two processes).
 """
 
+from cyl_arm_interface.spin import run_nodes
 from cyl_arm_sim.sim_node import SimNode
-from cyl_arm_sim.spin import run_nodes
 from cyl_arm_smc.smc_node import params_files_hint
 from cyl_arm_smc.smc_node import SmcNode
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.twin import Twin
-from cyl_arm_sim.scenarios import config_path
+from cyl_arm_interface.parameters import config_path
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.presets import parameters_from_file

@@ -21,16 +21,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cyl_arm_bag import qos as qos_format
-from cyl_arm_sim.interface import COMMANDS
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import match_counts
-from cyl_arm_sim.interface import READERS_IN_STATUS
-from cyl_arm_sim.interface import RECORDER_QOS
-from cyl_arm_sim.interface import SIM_STATUS
-from cyl_arm_sim.interface import SMC_REFERENCE
-from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
-from cyl_arm_sim.interface import SMC_TRACKING_ERROR
-from cyl_arm_sim.interface import STATUS_QOS
+from cyl_arm_interface.topics import COMMANDS
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import match_counts
+from cyl_arm_interface.topics import READERS_IN_STATUS
+from cyl_arm_interface.topics import RECORDER_QOS
+from cyl_arm_interface.topics import SIM_STATUS
+from cyl_arm_interface.topics import SMC_REFERENCE
+from cyl_arm_interface.topics import SMC_SLIDING_SURFACE
+from cyl_arm_interface.topics import SMC_TRACKING_ERROR
+from cyl_arm_interface.topics import STATUS_QOS
 
 
 # What a bag records of each worker (relative to the worker's namespace).

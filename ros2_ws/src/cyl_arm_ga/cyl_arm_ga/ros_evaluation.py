@@ -15,10 +15,10 @@ from cyl_arm_ga.ros_episode import load_analysis
 from cyl_arm_ga.ros_episode import RosEpisodeRunner
 from cyl_arm_ga.ros_episode import WorkerFailure
 from cyl_arm_ga.workers import Worker
-from cyl_arm_sim.interface import COMMANDS
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import SIM_RESET
-from cyl_arm_sim.interface import SMC_NODE
+from cyl_arm_interface.topics import COMMANDS
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import SIM_RESET
+from cyl_arm_interface.topics import SMC_NODE
 
 
 WORKER_START_TIMEOUT = 60.0  # s: first start compiles the numba kernels if not cached

@@ -25,7 +25,7 @@ from cyl_arm_ga.pareto import DEFAULT_POPULATION
 from cyl_arm_ga.pareto import DEFAULT_SCENARIO
 from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.run_start import DEFAULT_REFERENCE
-from cyl_arm_sim.model import MODELS
+from cyl_arm_model.dynamics import MODELS
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.reference import sine_parameters
 from cyl_arm_smc.reference import sines_of_parameters

@@ -19,14 +19,14 @@ from cyl_arm_ga.episode import Episode  # noqa: F401  (the result type, also kno
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.episode import PAPER_REFERENCE
 from cyl_arm_ga.metrics import DIVERGED_FITNESS
+from cyl_arm_model.dynamics import inertia_det_sign
+from cyl_arm_model.dynamics import jit
+from cyl_arm_model.dynamics import N_PARAMS
 from cyl_arm_sim.actuator import actuated
 from cyl_arm_sim.integrator import advance_state
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.integrator import step_time
-from cyl_arm_sim.model import inertia_det_sign
-from cyl_arm_sim.model import jit
-from cyl_arm_sim.model import N_PARAMS
 from cyl_arm_smc.laws import control_law
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import gain_ratios

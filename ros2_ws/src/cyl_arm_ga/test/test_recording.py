@@ -21,12 +21,12 @@ from cyl_arm_bag import BagWriter
 from cyl_arm_ga.recording import WORKER_TOPICS
 from cyl_arm_ga.recording import WorkerTap
 from cyl_arm_ga.workers import Worker
-from cyl_arm_sim.interface import COMMANDS
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import READERS_IN_STATUS
-from cyl_arm_sim.interface import SIM_STATUS
-from cyl_arm_sim.interface import SMC_STATUS
-from cyl_arm_sim.interface import STATUS_QOS
+from cyl_arm_interface.topics import COMMANDS
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import READERS_IN_STATUS
+from cyl_arm_interface.topics import SIM_STATUS
+from cyl_arm_interface.topics import SMC_STATUS
+from cyl_arm_interface.topics import STATUS_QOS
 
 
 START_TIMEOUT = 60.0  # s: the first start after a build compiles the numba kernels

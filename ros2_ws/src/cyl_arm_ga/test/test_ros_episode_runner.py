@@ -25,10 +25,10 @@ from std_srvs.srv import Trigger
 from cyl_arm_ga.ros_episode import RosEpisodeRunner
 from cyl_arm_ga.twin import Twin
 from cyl_arm_ga.workers import executable
-from cyl_arm_sim.interface import EPISODE_KEY
-from cyl_arm_sim.interface import STATUS_KEY
-from cyl_arm_sim.interface import STEP_KEY
-from cyl_arm_sim.scenarios import config_path
+from cyl_arm_interface.parameters import config_path
+from cyl_arm_interface.topics import EPISODE_KEY
+from cyl_arm_interface.topics import STATUS_KEY
+from cyl_arm_interface.topics import STEP_KEY
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import READY
 from cyl_arm_sim.simulator import SimConfig
@@ -310,7 +310,7 @@ from std_msgs.msg import Float64MultiArray
 from cyl_arm_ga import metrics
 from cyl_arm_ga.episode import episode_from_states, EpisodeSpec
 from cyl_arm_ga.ros_episode import decode_states, load_analysis
-from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
+from cyl_arm_interface.topics import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc import reference
 from cyl_arm_smc.presets import load_preset

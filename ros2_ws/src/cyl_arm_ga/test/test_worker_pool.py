@@ -14,15 +14,15 @@ from std_msgs.msg import Float64MultiArray
 from cyl_arm_ga.ros_evaluation import NoWorkers
 from cyl_arm_ga.ros_evaluation import WorkerPool
 from cyl_arm_ga.workers import executable
-from cyl_arm_sim.interface import COMMAND_QOS
-from cyl_arm_sim.interface import COMMAND_READERS_KEY
-from cyl_arm_sim.interface import COMMANDS
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import SMC_NODE
-from cyl_arm_sim.interface import SMC_STATUS
-from cyl_arm_sim.interface import STATE_QOS
-from cyl_arm_sim.interface import STATE_WRITERS_KEY
-from cyl_arm_sim.interface import STATUS_QOS
+from cyl_arm_interface.topics import COMMAND_QOS
+from cyl_arm_interface.topics import COMMAND_READERS_KEY
+from cyl_arm_interface.topics import COMMANDS
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import SMC_NODE
+from cyl_arm_interface.topics import SMC_STATUS
+from cyl_arm_interface.topics import STATE_QOS
+from cyl_arm_interface.topics import STATE_WRITERS_KEY
+from cyl_arm_interface.topics import STATUS_QOS
 from cyl_arm_sim.scenarios import get_scenario
 
 

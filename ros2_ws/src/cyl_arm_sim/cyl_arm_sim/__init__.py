@@ -1,1 +1,2 @@
-"""Dynamic model of the 3-DOF cylindrical (RPP) arm and its simulator node."""
+"""The plant: the 3-DOF cylindrical (RPP) arm integrated in sampled time, its scenarios and
+its simulator node."""

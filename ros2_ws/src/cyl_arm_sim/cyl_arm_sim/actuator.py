@@ -8,7 +8,7 @@ limit). The `sim` node and the twin both go through `actuated`, so they apply th
 
 import numba
 
-from cyl_arm_sim.model import jit
+from cyl_arm_model.dynamics import jit
 
 
 @numba.njit(cache=True, nogil=True, error_model='numpy', inline='always')

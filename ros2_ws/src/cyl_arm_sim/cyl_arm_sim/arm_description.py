@@ -1,6 +1,6 @@
 """The arm as a viewer draws it: its URDF and the poses of its parts at a state q.
 
-The URDF's kinematics are the model's (cyl_arm_sim.model): a revolute base θ1 about the
+The URDF's kinematics are the model's (cyl_arm_model.dynamics): a revolute base θ1 about the
 vertical axis, a prismatic vertical q2 and a prismatic radial q3, with q = 0 the column's
 mid-height and its axis. Its masses are the model's: the column (m1, inertia I1 about the
 axis), the carriage (m2, which moves with q2) and the radial link (m3, a point mass at
@@ -15,7 +15,7 @@ ROS-free: the sim turns `part_poses` into visualization_msgs markers (cyl_arm_si
 from dataclasses import dataclass
 import math
 
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_model.dynamics import PlantParams
 
 
 ROBOT_NAME = 'cyl_arm'

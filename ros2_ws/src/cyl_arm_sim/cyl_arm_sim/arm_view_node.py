@@ -20,11 +20,11 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from cyl_arm_sim.interface import ARM_MARKERS
-from cyl_arm_sim.interface import JOINT_NAMES
-from cyl_arm_sim.interface import JOINT_STATES
+from cyl_arm_interface.spin import run_node
+from cyl_arm_interface.topics import ARM_MARKERS
+from cyl_arm_interface.topics import JOINT_NAMES
+from cyl_arm_interface.topics import JOINT_STATES
 from cyl_arm_sim.markers import arm_markers
-from cyl_arm_sim.spin import run_node
 
 
 # Reliable and volatile: matches the sim in both modes, joint_state_broadcaster and a bag

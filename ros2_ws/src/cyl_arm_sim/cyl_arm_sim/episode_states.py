@@ -1,5 +1,5 @@
 """A lockstep episode's states, kept as the sim publishes them, as one sim/episode_states
-message (cyl_arm_sim.interface: one row per state, the stamp and what the state carried)."""
+message (cyl_arm_interface.topics: one row per state, the stamp and what the state carried)."""
 
 from array import array
 import itertools
@@ -7,8 +7,8 @@ import itertools
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
-from cyl_arm_sim.interface import EPISODE_STATE_COLUMNS
-from cyl_arm_sim.interface import episode_states_label
+from cyl_arm_interface.topics import EPISODE_STATE_COLUMNS
+from cyl_arm_interface.topics import episode_states_label
 
 
 class EpisodeStates:

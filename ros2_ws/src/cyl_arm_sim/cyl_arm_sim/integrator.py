@@ -19,11 +19,11 @@ import math
 import numba
 import numpy as np
 
-from cyl_arm_sim.model import jit
-from cyl_arm_sim.model import lagrange_acceleration
-from cyl_arm_sim.model import MODEL
-from cyl_arm_sim.model import PAPER
-from cyl_arm_sim.model import printed_acceleration
+from cyl_arm_model.dynamics import jit
+from cyl_arm_model.dynamics import lagrange_acceleration
+from cyl_arm_model.dynamics import MODEL
+from cyl_arm_model.dynamics import PAPER
+from cyl_arm_model.dynamics import printed_acceleration
 
 
 # Episode status codes (shared with the twin and the nodes).

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_model.dynamics import PlantParams
 
 
 MASS_RANGE = 0.2                   # factors in U(1 − r, 1 + r)

@@ -12,50 +12,18 @@ from dataclasses import dataclass
 from dataclasses import field
 from dataclasses import replace
 import math
-import os
 
 import numpy as np
 import yaml
 
+from cyl_arm_interface.parameters import config_path
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.integrator import disturbance_row
 from cyl_arm_sim.integrator import NO_DISTURBANCE
-from cyl_arm_sim.model import PlantParams
 
 
 INITIAL_STATE = (0.01, 0.01, 0.01, 0.0, 0.0, 0.0)
 
-
-def config_path(filename, package='cyl_arm_sim'):
-    """`share/<package>/config/<filename>` when installed, else the source tree's copy."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    source = os.path.join(os.path.dirname(here), package, 'config', filename)
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        installed = os.path.join(get_package_share_directory(package), 'config', filename)
-        if os.path.isfile(installed):
-            return installed
-    except (ImportError, LookupError, ValueError):
-        pass
-    return source
-
-
-
-def limits_parameter(limits):
-    """Per-joint limits (inf: none) as the nodes' parameters and parameter files spell
-    them: 0 for none."""
-    return [float(v) if math.isfinite(v) else 0.0 for v in limits]
-
-
-def limits_of_parameter(name, values):
-    """Per-joint limits (inf: none) of a parameter `name` spelled as limits_parameter."""
-    problem = f'{name} needs 3 finite values >= 0 (0: none), got'
-    try:
-        limits = [float(v) for v in values]
-    except (TypeError, ValueError):
-        raise ValueError(f'{problem} {values!r}') from None
-    if len(limits) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in limits):
-        raise ValueError(f'{problem} {limits}')
-    return tuple(v if v > 0.0 else math.inf for v in limits)
 
 @dataclass(frozen=True)
 class Scenario:
@@ -137,7 +105,7 @@ class Scenario:
 
 
 def load_scenarios(path=None):
-    path = path or config_path('scenarios.yaml')
+    path = path or config_path('scenarios.yaml', package='cyl_arm_sim')
     with open(path) as stream:
         table = yaml.safe_load(stream)
     scenarios = {}

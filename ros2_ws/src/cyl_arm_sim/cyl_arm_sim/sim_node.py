@@ -21,8 +21,8 @@ states in one message on `sim/episode_states` when it ends;
 (`joint_states` is reliable and volatile, as ros2_control's joint_state_broadcaster, with
 a history of 0.1 s at 1 kHz). In both modes `sim/status` is published again when a reader
 or writer of the sim's topics connects or leaves. Names, QoS and status keys:
-cyl_arm_sim.interface. `joint_states` and the commands travel as the CDR bytes
-cyl_arm_sim.wire packs and reads (rclpy's message objects cost a lockstep step more than
+cyl_arm_interface.topics. `joint_states` and the commands travel as the CDR bytes
+cyl_arm_interface.wire packs and reads (rclpy's message objects cost a lockstep step more than
 the rest of its work); a command in another layout is read by rclpy's deserializer.
 """
 
@@ -44,42 +44,42 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
+from cyl_arm_interface.spin import run_node
+from cyl_arm_interface.topics import ARM_MARKERS
+from cyl_arm_interface.topics import COMMAND_QOS
+from cyl_arm_interface.topics import COMMAND_WRITERS_KEY
+from cyl_arm_interface.topics import COMMANDS
+from cyl_arm_interface.topics import EPISODE_KEY
+from cyl_arm_interface.topics import EPISODE_STATES_QOS
+from cyl_arm_interface.topics import is_stop_label
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import MATCH_CHECK_PERIOD
+from cyl_arm_interface.topics import MODE_KEY
+from cyl_arm_interface.topics import REASON_KEY
+from cyl_arm_interface.topics import ROBOT_DESCRIPTION
+from cyl_arm_interface.topics import ROBOT_DESCRIPTION_QOS
+from cyl_arm_interface.topics import SIM_EPISODE_STATES
+from cyl_arm_interface.topics import SIM_NODE
+from cyl_arm_interface.topics import SIM_RESET
+from cyl_arm_interface.topics import SIM_STATUS
+from cyl_arm_interface.topics import stamp_in_label
+from cyl_arm_interface.topics import STATE_QOS
+from cyl_arm_interface.topics import STATE_READERS_KEY
+from cyl_arm_interface.topics import STATE_WIRE
+from cyl_arm_interface.topics import STATUS_KEY
+from cyl_arm_interface.topics import STATUS_QOS
+from cyl_arm_interface.topics import STATUS_READERS_KEY
+from cyl_arm_interface.topics import STEP_KEY
+from cyl_arm_interface.topics import TIME_KEY
+from cyl_arm_interface.wire import unpack_float64_array
 from cyl_arm_sim.arm_description import arm_urdf
 from cyl_arm_sim.episode_states import EpisodeStates
-from cyl_arm_sim.interface import ARM_MARKERS
-from cyl_arm_sim.interface import COMMAND_QOS
-from cyl_arm_sim.interface import COMMAND_WRITERS_KEY
-from cyl_arm_sim.interface import COMMANDS
-from cyl_arm_sim.interface import EPISODE_KEY
-from cyl_arm_sim.interface import EPISODE_STATES_QOS
-from cyl_arm_sim.interface import is_stop_label
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
-from cyl_arm_sim.interface import MODE_KEY
-from cyl_arm_sim.interface import REASON_KEY
-from cyl_arm_sim.interface import ROBOT_DESCRIPTION
-from cyl_arm_sim.interface import ROBOT_DESCRIPTION_QOS
-from cyl_arm_sim.interface import SIM_EPISODE_STATES
-from cyl_arm_sim.interface import SIM_NODE
-from cyl_arm_sim.interface import SIM_RESET
-from cyl_arm_sim.interface import SIM_STATUS
-from cyl_arm_sim.interface import stamp_in_label
-from cyl_arm_sim.interface import STATE_QOS
-from cyl_arm_sim.interface import STATE_READERS_KEY
-from cyl_arm_sim.interface import STATE_WIRE
-from cyl_arm_sim.interface import STATUS_KEY
-from cyl_arm_sim.interface import STATUS_QOS
-from cyl_arm_sim.interface import STATUS_READERS_KEY
-from cyl_arm_sim.interface import STEP_KEY
-from cyl_arm_sim.interface import TIME_KEY
 from cyl_arm_sim.markers import arm_markers
 from cyl_arm_sim.sim_parameters import config_from_values
 from cyl_arm_sim.sim_parameters import declare_sim_parameters
 from cyl_arm_sim.simulator import DIVERGED
 from cyl_arm_sim.simulator import DONE
 from cyl_arm_sim.simulator import Simulator
-from cyl_arm_sim.spin import run_node
-from cyl_arm_sim.wire import unpack_float64_array
 
 
 # The fastest a Python timer usually keeps; shorter control periods are caught up per tick.

@@ -7,13 +7,13 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 
+from cyl_arm_interface.parameters import limits_of_parameter
+from cyl_arm_interface.parameters import limits_parameter
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.integrator import disturbance_row
 from cyl_arm_sim.integrator import NO_DISTURBANCE
-from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.plant_sets import set_plant
 from cyl_arm_sim.scenarios import get_scenario
-from cyl_arm_sim.scenarios import limits_of_parameter
-from cyl_arm_sim.scenarios import limits_parameter
 from cyl_arm_sim.simulator import SimConfig
 
 

@@ -12,13 +12,13 @@ import math
 
 import numpy as np
 
+from cyl_arm_model.dynamics import inertia_det_sign
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.actuator import actuate
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
-from cyl_arm_sim.model import inertia_det_sign
-from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import INITIAL_STATE
 
 

@@ -22,11 +22,11 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
 
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.arm_description import arm_urdf
 from cyl_arm_sim.arm_description import EFFORT_LIMIT
 from cyl_arm_sim.arm_description import MID_HEIGHT
 from cyl_arm_sim.arm_description import part_poses
-from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import get_scenario
 
 

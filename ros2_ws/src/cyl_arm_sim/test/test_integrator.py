@@ -6,6 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from cyl_arm_model.dynamics import forward_dynamics
+from cyl_arm_model.dynamics import G
+from cyl_arm_model.dynamics import kinetic_energy
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import check_bounds
 from cyl_arm_sim.integrator import disturbance_row
@@ -18,10 +22,6 @@ from cyl_arm_sim.integrator import STATE_BOUND
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.integrator import step_time
 from cyl_arm_sim.integrator import VELOCITY_BOUND
-from cyl_arm_sim.model import forward_dynamics
-from cyl_arm_sim.model import G
-from cyl_arm_sim.model import kinetic_energy
-from cyl_arm_sim.model import PlantParams
 
 
 PAPER = PlantParams().as_array()

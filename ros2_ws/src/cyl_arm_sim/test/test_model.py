@@ -13,23 +13,23 @@ import dataclasses
 import numpy as np
 import pytest
 
+from cyl_arm_model.dynamics import acceleration
+from cyl_arm_model.dynamics import C
+from cyl_arm_model.dynamics import coriolis_vector
+from cyl_arm_model.dynamics import F
+from cyl_arm_model.dynamics import forward_dynamics
+from cyl_arm_model.dynamics import G
+from cyl_arm_model.dynamics import inverse_dynamics
+from cyl_arm_model.dynamics import kinetic_energy
+from cyl_arm_model.dynamics import M
+from cyl_arm_model.dynamics import PlantParams
+from cyl_arm_model.dynamics import potential_energy
+from cyl_arm_model.dynamics import RCOND_SINGULAR
+from cyl_arm_model.dynamics import rigid_body_torque
+from cyl_arm_model.dynamics import solve3
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.integrator import RUNNING
-from cyl_arm_sim.model import acceleration
-from cyl_arm_sim.model import C
-from cyl_arm_sim.model import coriolis_vector
-from cyl_arm_sim.model import F
-from cyl_arm_sim.model import forward_dynamics
-from cyl_arm_sim.model import G
-from cyl_arm_sim.model import inverse_dynamics
-from cyl_arm_sim.model import kinetic_energy
-from cyl_arm_sim.model import M
-from cyl_arm_sim.model import PlantParams
-from cyl_arm_sim.model import potential_energy
-from cyl_arm_sim.model import RCOND_SINGULAR
-from cyl_arm_sim.model import rigid_body_torque
-from cyl_arm_sim.model import solve3
 
 
 # The paper's arm, a heavier and lighter variant, and one with friction: identities must hold

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.plant_sets import set_plant
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.integrator import disturbance_row
-from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.scenarios import INITIAL_STATE
 from cyl_arm_sim.scenarios import load_scenarios

@@ -36,9 +36,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from cyl_arm_model.dynamics import PlantParams
+from cyl_arm_model.dynamics import rigid_body_torque
 from cyl_arm_sim.integrator import disturbance_row
-from cyl_arm_sim.model import PlantParams
-from cyl_arm_sim.model import rigid_body_torque
 from cyl_arm_sim.plant_sets import set_plant
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig

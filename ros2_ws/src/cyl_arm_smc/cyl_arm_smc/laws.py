@@ -24,8 +24,8 @@ import math
 import numba
 import numpy as np
 
-from cyl_arm_sim.model import jit
-from cyl_arm_sim.model import rigid_body_torque_of
+from cyl_arm_model.dynamics import jit
+from cyl_arm_model.dynamics import rigid_body_torque_of
 from cyl_arm_smc.reference import joint_reference
 
 
@@ -148,7 +148,7 @@ def control(t, x, genes, settings, reference, nominal, state, out):
     """One control step: fills out (5, 3) = [τ, s, e, q_d, v] and updates the controller state.
 
     t is the sample time (s), x = [q, q̇] the measured state, `reference` the (3, 5) table,
-    `nominal` the controller's model parameters (cyl_arm_sim.model), `state` the (5,) memory
+    `nominal` the controller's model parameters (cyl_arm_model.dynamics), `state` the (5,) memory
     of the previous step (for ṡ); a time that goes back (an episode reset) clears it.
     """
     desired = np.empty((1, 3, 3))

@@ -16,8 +16,8 @@ control step are cyl_arm_smc.smc_control's, the same as `smc`'s.
 from rclpy.lifecycle import LifecycleNode
 from rclpy.lifecycle import TransitionCallbackReturn
 
-from cyl_arm_sim.interface import SMC_NODE
-from cyl_arm_sim.spin import run_node
+from cyl_arm_interface.spin import run_node
+from cyl_arm_interface.topics import SMC_NODE
 from cyl_arm_smc.smc_control import SmcControl
 from cyl_arm_smc.smc_node import params_files_hint
 

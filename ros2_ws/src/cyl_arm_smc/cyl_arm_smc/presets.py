@@ -4,9 +4,9 @@ import math
 
 import yaml
 
-from cyl_arm_sim.scenarios import config_path
-from cyl_arm_sim.scenarios import limits_of_parameter
-from cyl_arm_sim.scenarios import limits_parameter
+from cyl_arm_interface.parameters import config_path
+from cyl_arm_interface.parameters import limits_of_parameter
+from cyl_arm_interface.parameters import limits_parameter
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.reference import sine_parameters

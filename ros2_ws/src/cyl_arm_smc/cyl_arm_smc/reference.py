@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from cyl_arm_sim.model import jit
+from cyl_arm_model.dynamics import jit
 
 
 SINE, QUINTIC = 0, 1

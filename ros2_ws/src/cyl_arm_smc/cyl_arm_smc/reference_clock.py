@@ -10,7 +10,7 @@ episodes start at stamp 0, so both give the same t there, to the bit.
 
 import math
 
-from cyl_arm_sim.interface import JOINT_NAMES
+from cyl_arm_interface.topics import JOINT_NAMES
 
 
 TIME_ORIGINS = ('first_state', 'stamp')

@@ -16,7 +16,7 @@ come for that long, warns, and clears the memory; the next state is answered as 
 Gains are parameters; a set of them changed in one atomic call is applied whole, between two
 control steps, and an invalid value is refused with the reason, keeping the last valid gains.
 
-The states, the commands and the diagnostics travel as the CDR bytes cyl_arm_sim.wire packs
+The states, the commands and the diagnostics travel as the CDR bytes cyl_arm_interface.wire packs
 and reads (rclpy's message objects cost a lockstep step more than the rest of its work); a
 state in another layout (another joint order, a frame_id, extra joints, ...) is read by
 rclpy's deserializer.
@@ -37,25 +37,25 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_sim.interface import command_label
-from cyl_arm_sim.interface import COMMAND_READERS_KEY
-from cyl_arm_sim.interface import COMMANDS
-from cyl_arm_sim.interface import CONTROLLER_STATE_QOS
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import MATCH_CHECK_PERIOD
-from cyl_arm_sim.interface import REFERENCE_READERS_KEY
-from cyl_arm_sim.interface import SLIDING_SURFACE_READERS_KEY
-from cyl_arm_sim.interface import SMC_COMMAND_QOS as COMMAND_QOS
-from cyl_arm_sim.interface import SMC_REFERENCE
-from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
-from cyl_arm_sim.interface import SMC_STATUS
-from cyl_arm_sim.interface import SMC_TRACKING_ERROR
-from cyl_arm_sim.interface import STATE_WRITERS_KEY
-from cyl_arm_sim.interface import STATUS_QOS
-from cyl_arm_sim.interface import stop_label
-from cyl_arm_sim.interface import TRACKING_ERROR_READERS_KEY
-from cyl_arm_sim.wire import JointStateWire
-from cyl_arm_sim.wire import pack_float64_array
+from cyl_arm_interface.topics import command_label
+from cyl_arm_interface.topics import COMMAND_READERS_KEY
+from cyl_arm_interface.topics import COMMANDS
+from cyl_arm_interface.topics import CONTROLLER_STATE_QOS
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import MATCH_CHECK_PERIOD
+from cyl_arm_interface.topics import REFERENCE_READERS_KEY
+from cyl_arm_interface.topics import SLIDING_SURFACE_READERS_KEY
+from cyl_arm_interface.topics import SMC_COMMAND_QOS as COMMAND_QOS
+from cyl_arm_interface.topics import SMC_REFERENCE
+from cyl_arm_interface.topics import SMC_SLIDING_SURFACE
+from cyl_arm_interface.topics import SMC_STATUS
+from cyl_arm_interface.topics import SMC_TRACKING_ERROR
+from cyl_arm_interface.topics import STATE_WRITERS_KEY
+from cyl_arm_interface.topics import STATUS_QOS
+from cyl_arm_interface.topics import stop_label
+from cyl_arm_interface.topics import TRACKING_ERROR_READERS_KEY
+from cyl_arm_interface.wire import JointStateWire
+from cyl_arm_interface.wire import pack_float64_array
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import ERROR
 from cyl_arm_smc.laws import GENE_NAMES

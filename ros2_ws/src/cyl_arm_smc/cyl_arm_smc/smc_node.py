@@ -11,8 +11,8 @@ import sys
 
 from rclpy.node import Node
 
-from cyl_arm_sim.interface import SMC_NODE
-from cyl_arm_sim.spin import run_node
+from cyl_arm_interface.spin import run_node
+from cyl_arm_interface.topics import SMC_NODE
 from cyl_arm_smc.smc_control import SmcControl
 
 

@@ -8,9 +8,9 @@ values and validated, so that a refused set of values leaves the running control
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import ParameterDescriptor
 
-from cyl_arm_sim.interface import JOINT_NAMES
-from cyl_arm_sim.model import MODELS
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_interface.topics import JOINT_NAMES
+from cyl_arm_model.dynamics import MODELS
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.reference import reference_table

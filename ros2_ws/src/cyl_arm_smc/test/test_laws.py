@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from cyl_arm_model.dynamics import coriolis_vector
+from cyl_arm_model.dynamics import G
+from cyl_arm_model.dynamics import M
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import NO_DISTURBANCE
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import step_time
-from cyl_arm_sim.model import coriolis_vector
-from cyl_arm_sim.model import G
-from cyl_arm_sim.model import M
-from cyl_arm_sim.model import PlantParams
 from cyl_arm_sim.scenarios import INITIAL_STATE
 from cyl_arm_smc.laws import _membership
 from cyl_arm_smc.laws import control

@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_sim.simulator import SimConfig
 from cyl_arm_sim.simulator import Simulator
@@ -646,7 +646,7 @@ def test_smc_status_says_when_a_sim_connects_and_leaves(processes, ros_context, 
 
 def test_a_state_in_another_writer_s_layout_is_read_by_joint_name(processes, ros_context,
                                                                    wait_until):
-    """The smc reads the sim's own layout without rclpy's deserializer (cyl_arm_sim.wire);
+    """The smc reads the sim's own layout without rclpy's deserializer (cyl_arm_interface.wire);
     a JointState in any other layout (another joint order, a frame_id, no efforts) is read
     by name all the same, its diagnostics keep its frame_id, and one that lacks a joint is
     refused with a warning and not answered."""
@@ -705,7 +705,7 @@ def test_a_state_in_another_writer_s_layout_is_read_by_joint_name(processes, ros
         lacking = joint_state(2_000_000, ['theta1', 'q3'], [0.3, 0.1], [1.0, -3.0])
         send_until(lacking, lambda: any('lacks one of' in text for text in warnings),
                    "the smc's warning about a state that lacks a joint")
-        # the sim's own layout, from an rclpy publisher: the bytes cyl_arm_sim.wire reads
+        # the sim's own layout, from an rclpy publisher: the bytes cyl_arm_interface.wire reads
         in_order = joint_state(3_000_000, JOINT_NAMES, [0.3, -0.2, 0.1], [1.0, 2.0, -3.0])
         in_order.effort = [0.0, 0.0, 0.0]
         send_until(in_order, lambda: answers(3_000_000), 'the answer to the next state')

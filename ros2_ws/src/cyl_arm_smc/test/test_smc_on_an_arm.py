@@ -26,8 +26,8 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_sim.interface import stop_label
-from cyl_arm_sim.model import PlantParams
+from cyl_arm_interface.topics import stop_label
+from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_smc.laws import control
 from cyl_arm_smc.laws import new_state
 from cyl_arm_smc.laws import TAU

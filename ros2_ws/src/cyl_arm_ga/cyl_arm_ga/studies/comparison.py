@@ -185,9 +185,9 @@ def paper_model_study(scenarios, controllers):
     paper's reference θ1d = q2d = q3d at the samples t_k, and its zeros on θ1 = q3 ∈ [−1, 1]."""
     import numpy as np
 
+    from cyl_arm_model.dynamics import inertia_det
+    from cyl_arm_model.dynamics import PlantParams
     from cyl_arm_sim.integrator import step_time
-    from cyl_arm_sim.model import inertia_det
-    from cyl_arm_sim.model import PlantParams
     from cyl_arm_smc.reference import paper_reference
     from cyl_arm_smc.reference import reference_samples
     p = PlantParams(model='paper').as_array()

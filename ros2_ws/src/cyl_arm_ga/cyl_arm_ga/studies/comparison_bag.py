@@ -38,10 +38,10 @@ from cyl_arm_ga.episode import states_problem
 from cyl_arm_ga.metrics import METRICS
 from cyl_arm_ga.metrics import relative_difference
 from cyl_arm_ga.strict_json import json_safe
-from cyl_arm_sim.interface import JOINT_STATES
-from cyl_arm_sim.interface import SMC_REFERENCE
-from cyl_arm_sim.interface import SMC_SLIDING_SURFACE
-from cyl_arm_sim.interface import SMC_TRACKING_ERROR
+from cyl_arm_interface.topics import JOINT_STATES
+from cyl_arm_interface.topics import SMC_REFERENCE
+from cyl_arm_interface.topics import SMC_SLIDING_SURFACE
+from cyl_arm_interface.topics import SMC_TRACKING_ERROR
 from cyl_arm_sim.scenarios import Scenario
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.reference import Sine

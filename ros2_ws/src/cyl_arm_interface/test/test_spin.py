@@ -6,7 +6,7 @@ import pytest
 import rclpy
 from std_msgs.msg import String
 
-from cyl_arm_sim.spin import run_node
+from cyl_arm_interface.spin import run_node
 
 
 pytestmark = pytest.mark.ros  # nodes in rclpy's default context

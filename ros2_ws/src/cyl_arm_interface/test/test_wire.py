@@ -1,4 +1,4 @@
-"""cyl_arm_sim.wire against rmw_fastrtps's own serialization: the bytes packed for a
+"""cyl_arm_interface.wire against rmw_fastrtps's own serialization: the bytes packed for a
 JointState and a Float64MultiArray are exactly what an rclpy publisher of the same message
 puts on the wire (received raw over real DDS), rclpy reads them as that message, and what
 unpack reads back is what was packed; a layout unpack does not read says None."""
@@ -16,9 +16,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
-from cyl_arm_sim.wire import JointStateWire
-from cyl_arm_sim.wire import pack_float64_array
-from cyl_arm_sim.wire import unpack_float64_array
+from cyl_arm_interface.wire import JointStateWire
+from cyl_arm_interface.wire import pack_float64_array
+from cyl_arm_interface.wire import unpack_float64_array
 
 
 pytestmark = pytest.mark.ros  # messages received over real DDS

@@ -1,7 +1,7 @@
 """The ROS interface of a worker (one `sim` + one `smc`), in one place: the names of its
 topics and services, their QoS, the joint names, the stamp label of a command and the keys of
 `sim/status`. Every node, episode, recorder and tool takes them from here (docs/contract/
-interface.md describes them); cyl_arm_sim is the lowest package that all of them depend on.
+interface.md describes them), so that no node package learns its interface from another.
 
 Names are relative to the worker's namespace (`f'{ns}/{JOINT_STATES}'`).
 
@@ -26,12 +26,12 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
-from cyl_arm_sim.wire import JointStateWire
+from cyl_arm_interface.wire import JointStateWire
 
 
 JOINT_NAMES = ['theta1', 'q2', 'q3']
 # joint_states as the sim writes it (position, velocity, effort of each joint, no frame_id),
-# and the smc's diagnostics (positions only), as CDR bytes (cyl_arm_sim.wire)
+# and the smc's diagnostics (positions only), as CDR bytes (cyl_arm_interface.wire)
 STATE_WIRE = JointStateWire(JOINT_NAMES)
 DIAGNOSTICS_WIRE = JointStateWire(JOINT_NAMES, fields=('position',))
 
