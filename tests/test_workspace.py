@@ -1,8 +1,10 @@
-"""The workspace as a user meets it: colcon sees four ament_python packages, `ros2 pkg`
+"""The workspace as a user meets it: colcon sees its six ament_python packages, `ros2 pkg`
 and `ros2 run` find their executables, and the packages' manifests parse under catkin_pkg.
 
-And its layering, read from the source: no package imports one above it, in production code
-and tests alike, and the generic `ros2` command imports nothing of the application."""
+And its layering, read from the source: no package imports one above it or beside it (no node
+package imports another), in production code and tests alike, each manifest names the project
+packages its code imports, and the generic `ros2` command imports nothing of the
+application."""
 
 import ast
 import os
@@ -14,16 +16,22 @@ import pytest
 
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PACKAGES = {'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim', 'arm_view'},
+PACKAGES = {'cyl_arm_model': set(), 'cyl_arm_interface': set(),
+            'cyl_arm_bag': set(), 'cyl_arm_sim': {'sim', 'arm_view'},
             'cyl_arm_smc': {'smc', 'smc_managed'},
             'cyl_arm_ga': {'optimizer', 'evaluate', 'compare', 'realtime_check',
                            'worker', 'pair'}}
 
 
-# The stack, bottom up. A package imports only packages on a lower layer: the bag library and
-# the plant at the bottom (the bag depends on nothing of the project), the controller on the
-# plant, the GA on all three. tests/ and bench/ stand above every package.
-LAYERS = {'cyl_arm_bag': 0, 'cyl_arm_sim': 0, 'cyl_arm_smc': 1, 'cyl_arm_ga': 2}
+# The stack, bottom up. A package imports only packages on a lower layer: at the bottom the
+# arm's dynamics (what the plant and the controller's nominal model both compute) and the ROS
+# interface (names, QoS, status formats, wire format, node runner); on them the node packages,
+# the bag library, the plant and the controller, on one layer so that none imports another
+# (the bag depends on nothing of the project at all); the GA on all of them. tests/ and
+# bench/ stand above every package.
+LAYERS = {'cyl_arm_model': 0, 'cyl_arm_interface': 0,
+          'cyl_arm_bag': 1, 'cyl_arm_sim': 1, 'cyl_arm_smc': 1, 'cyl_arm_ga': 2}
+NODE_PACKAGES = ('cyl_arm_bag', 'cyl_arm_sim', 'cyl_arm_smc')
 # The generic `ros2` command (tools/ros2cli) may use the bag library, nothing else.
 TOOL = 'cyl_arm_ros2'
 TOOL_MAY_IMPORT = {'cyl_arm_bag'}
@@ -65,6 +73,18 @@ def layer_violations(root):
                 bad |= imported & ({TOOL} if owner != TOOL else set())
                 violations.update((os.path.relpath(path, root), p) for p in bad)
     return violations
+
+
+def production_imports(root, package):
+    """The top-level names a package's production modules import (its test/ folder aside)."""
+    names = set()
+    directory = os.path.join(root, 'ros2_ws', 'src', package, package)
+    for base, dirs, files in os.walk(directory):
+        dirs[:] = [d for d in dirs if d != '__pycache__']
+        for name in (f for f in files if f.endswith('.py')):
+            with open(os.path.join(base, name), encoding='utf-8') as stream:
+                names |= imported_top_levels(stream.read())
+    return names
 
 
 def imported_modules(source):
@@ -132,7 +152,7 @@ def run(*cmd, timeout=60, **kwargs):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, **kwargs)
 
 
-def test_colcon_lists_four_ament_python_packages():
+def test_colcon_lists_every_package_as_ament_python():
     result = run('colcon', 'list', cwd=os.path.join(ROOT, 'ros2_ws'))
     assert result.returncode == 0, result.stderr
     listed = {line.split()[0]: line.split()[-1] for line in result.stdout.splitlines()}
@@ -153,11 +173,30 @@ def test_dependencies_point_down_the_stack_only():
         manifest = parse_package(os.path.join(ROOT, 'ros2_ws', 'src', package, 'package.xml'))
         depends[package] = {d.name for d in manifest.exec_depends}
     project = set(PACKAGES)
-    assert not depends['cyl_arm_bag'] & project
-    assert not depends['cyl_arm_sim'] & {'cyl_arm_smc', 'cyl_arm_ga'}
-    assert 'cyl_arm_ga' not in depends['cyl_arm_smc']
-    assert 'cyl_arm_sim' in depends['cyl_arm_smc']
-    assert {'cyl_arm_bag', 'cyl_arm_sim', 'cyl_arm_smc'} <= depends['cyl_arm_ga']
+    for package in ('cyl_arm_model', 'cyl_arm_interface', 'cyl_arm_bag'):
+        assert not depends[package] & project, package
+    for package in ('cyl_arm_sim', 'cyl_arm_smc'):
+        assert depends[package] & project == {'cyl_arm_model', 'cyl_arm_interface'}, package
+    assert project - {'cyl_arm_ga'} <= depends['cyl_arm_ga']
+
+
+def test_each_manifest_names_the_project_packages_its_code_imports():
+    missing = {}
+    for package in PACKAGES:
+        manifest = parse_package(os.path.join(ROOT, 'ros2_ws', 'src', package, 'package.xml'))
+        listed = {d.name for d in manifest.exec_depends}
+        unlisted = production_imports(ROOT, package) & set(PACKAGES) - {package} - listed
+        if unlisted:
+            missing[package] = sorted(unlisted)
+    assert not missing, f'imported but not in package.xml <exec_depend>: {missing}'
+
+
+def test_node_packages_share_a_layer_so_that_none_imports_another():
+    """The layer check forbids sideways imports: the node packages on one layer is what keeps
+    the controller from learning its interface or its model from the plant."""
+    assert len({LAYERS[package] for package in NODE_PACKAGES}) == 1
+    assert all(LAYERS[package] > LAYERS[base] for package in NODE_PACKAGES
+               for base in ('cyl_arm_model', 'cyl_arm_interface'))
 
 
 def test_every_package_has_a_place_in_the_stack():
@@ -174,15 +213,16 @@ def test_every_package_has_a_readme_and_a_line_in_the_docs_source_layout():
         assert f'ros2_ws/src/{package}/{package}' in layout, package
 
 
-def test_no_package_imports_one_above_it_and_ros2_imports_no_application():
+def test_no_package_imports_one_above_or_beside_it_and_ros2_imports_no_application():
     violations = layer_violations(ROOT)  # a test that needs a higher package lives there
-    assert not violations, 'imports up the stack: ' + ', '.join(
+    assert not violations, 'imports up or across the stack: ' + ', '.join(
         f'{path} imports {package}' for path, package in sorted(violations))
 
 
 def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):
-    """Control experiment on a synthetic tree: each kind of violation is found, a downward
-    import and a package's import of itself are not."""
+    """Control experiment on a synthetic tree: each kind of violation is found (a node package
+    importing another, the controller's code or tests the plant's, the interface or the model
+    anything of the project), a downward import and a package's import of itself are not."""
     files = {
         'ros2_ws/src/cyl_arm_sim/test/test_up.py': 'from cyl_arm_ga.twin import Twin\n',
         'ros2_ws/src/cyl_arm_sim/cyl_arm_sim/side.py': 'import cyl_arm_bag\n',
@@ -191,7 +231,13 @@ def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):
             def load():
                 return importlib.import_module('cyl_arm_smc.laws')
             """),
-        'ros2_ws/src/cyl_arm_smc/cyl_arm_smc/down.py': 'from cyl_arm_sim import model\n',
+        'ros2_ws/src/cyl_arm_smc/cyl_arm_smc/down.py': 'from cyl_arm_model import dynamics\n'
+                                                       'import cyl_arm_interface.topics\n',
+        'ros2_ws/src/cyl_arm_smc/cyl_arm_smc/plant.py': 'from cyl_arm_sim import integrator\n',
+        'ros2_ws/src/cyl_arm_smc/test/test_plant.py': 'from cyl_arm_sim.simulator import Sim\n',
+        'ros2_ws/src/cyl_arm_sim/cyl_arm_sim/law.py': 'import cyl_arm_smc.laws\n',
+        'ros2_ws/src/cyl_arm_interface/cyl_arm_interface/up.py': 'import cyl_arm_sim\n',
+        'ros2_ws/src/cyl_arm_model/cyl_arm_model/side.py': 'import cyl_arm_interface\n',
         'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/own.py': 'from cyl_arm_ga import metrics\n',
         'tools/ros2cli/cyl_arm_ros2/command/x.py': 'from cyl_arm_bag import BagReader\n'
                                                    'from cyl_arm_ga.bag import BagWriter\n',
@@ -205,6 +251,11 @@ def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):
         ('ros2_ws/src/cyl_arm_sim/test/test_up.py', 'cyl_arm_ga'),
         ('ros2_ws/src/cyl_arm_sim/cyl_arm_sim/side.py', 'cyl_arm_bag'),
         ('ros2_ws/src/cyl_arm_bag/cyl_arm_bag/late.py', 'cyl_arm_smc'),
+        ('ros2_ws/src/cyl_arm_smc/cyl_arm_smc/plant.py', 'cyl_arm_sim'),
+        ('ros2_ws/src/cyl_arm_smc/test/test_plant.py', 'cyl_arm_sim'),
+        ('ros2_ws/src/cyl_arm_sim/cyl_arm_sim/law.py', 'cyl_arm_smc'),
+        ('ros2_ws/src/cyl_arm_interface/cyl_arm_interface/up.py', 'cyl_arm_sim'),
+        ('ros2_ws/src/cyl_arm_model/cyl_arm_model/side.py', 'cyl_arm_interface'),
         ('tools/ros2cli/cyl_arm_ros2/command/x.py', 'cyl_arm_ga'),
         ('ros2_ws/src/cyl_arm_ga/cyl_arm_ga/tool.py', TOOL),
     }
