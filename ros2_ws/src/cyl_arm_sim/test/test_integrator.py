@@ -1,14 +1,17 @@
 """The sampled-data integrator of SPEC 1.3: RK4 under a held command, f_ext at the stage times,
-energy conservation, convergence order, disturbances, divergence and the singular guard."""
+energy conservation, convergence order, Ṁ − 2C skew along its trajectories (Ṁ by central
+differences), disturbances, divergence and the singular guard."""
 
 import math
 
 import numpy as np
 import pytest
 
+from cyl_arm_model.dynamics import C
 from cyl_arm_model.dynamics import forward_dynamics
 from cyl_arm_model.dynamics import G
 from cyl_arm_model.dynamics import kinetic_energy
+from cyl_arm_model.dynamics import M
 from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import check_bounds
@@ -129,6 +132,61 @@ def test_rk4_convergence_order_is_four():
     errors = [np.abs(solve(n) - reference).max() for n in (32, 64, 128)]
     orders = [math.log2(errors[0] / errors[1]), math.log2(errors[1] / errors[2])]
     assert all(3.6 <= order <= 4.4 for order in orders), (errors, orders)
+
+
+# -- the model along the integrator's trajectories: Ṁ − 2C is skew-symmetric ----------------
+
+# for every valid parameter set, not only the default
+PARAMS = {
+    'paper_table1': PlantParams(),
+    'heavy_radial': PlantParams(m2=3.0, m3=80.0, I1=0.2),
+    'friction': PlantParams(friction=(1.5, 20.0, 4.0)),
+    'light': PlantParams(m1=1.0, m2=0.5, m3=0.25, I1=0.05, g=1.62),
+}
+
+
+@pytest.fixture(params=sorted(PARAMS))
+def params(request):
+    return PARAMS[request.param]
+
+
+def dM_dq(q, p, eps=1e-6):
+    """∂M/∂q_k by central differences: (3, 3, 3), index [k] for q_k."""
+    out = np.empty((3, 3, 3))
+    for k in range(3):
+        step = np.zeros(3)
+        step[k] = eps
+        out[k] = (M(q + step, p) - M(q - step, p)) / (2.0 * eps)
+    return out
+
+
+def trajectory(p, seed, steps=200, dt=2e-3):
+    """States along a trajectory of the plant driven by random held torques (RK4)."""
+    rng = np.random.default_rng(seed)
+    x = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-2.0, 2.0, 3)])
+    states = []
+    for k in range(steps):
+        tau = rng.uniform(-50.0, 50.0, 3) + G(x[:3], p)
+        assert advance(x, tau, k * dt, dt, 2, p, NO_DISTURBANCE, 1.0) == RUNNING
+        states.append(x.copy())
+    return np.array(states)
+
+
+def test_mdot_minus_2c_skew_symmetric_along_trajectories(params):
+    p = params.as_array()
+    largest_mdot = 0.0
+    for seed in range(3):
+        for x in trajectory(p, seed):
+            q, qd = x[:3], x[3:]
+            mdot = np.einsum('kij,k->ij', dM_dq(q, p), qd)
+            largest_mdot = max(largest_mdot, np.abs(mdot).max())
+            n = mdot - 2.0 * C(q, qd, p)
+            scale = np.abs(mdot).max() + 2.0 * np.abs(C(q, qd, p)).max()
+            np.testing.assert_allclose(n + n.T, 0.0, atol=1e-8 * scale + 1e-12)
+            # Equivalent statement: the quadratic form of N vanishes for any vector.
+            w = np.sin(np.arange(3) + x.sum())
+            assert abs(w @ n @ w) <= 1e-8 * scale + 1e-12
+    assert largest_mdot > 1.0  # the property is not checked on a trivially constant M
 
 
 # -- disturbances ---------------------------------------------------------------------------

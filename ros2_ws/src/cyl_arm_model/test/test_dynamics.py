@@ -1,11 +1,11 @@
 """Physics of the `lagrange` plant (SPEC 1.1): identities of M, C, G, F and the dynamics.
-(The printed `paper` model of SPEC 1.2 is test_paper_model's.)
+(The printed `paper` model of SPEC 1.2 is test_paper_dynamics'.)
 
     M(q) q̈ + C(q, q̇) q̇ + F(q̇) + G(q) = τ − f_ext
 
 The checks do not trust the hand-written C: it is rebuilt from M by finite differences of the
-Christoffel symbols, and Ṁ − 2C is checked skew-symmetric with Ṁ = Σ_k ∂M/∂q_k · q̇_k by
-central differences along trajectories the integrator produces.
+Christoffel symbols. (Ṁ − 2C skew-symmetric along the trajectories the plant's integrator
+produces is cyl_arm_sim/test/test_integrator.py's.)
 """
 
 import dataclasses
@@ -27,9 +27,6 @@ from cyl_arm_model.dynamics import potential_energy
 from cyl_arm_model.dynamics import RCOND_SINGULAR
 from cyl_arm_model.dynamics import rigid_body_torque
 from cyl_arm_model.dynamics import solve3
-from cyl_arm_sim.integrator import advance
-from cyl_arm_sim.integrator import NO_DISTURBANCE
-from cyl_arm_sim.integrator import RUNNING
 
 
 # The paper's arm, a heavier and lighter variant, and one with friction: identities must hold
@@ -131,35 +128,6 @@ def test_c_is_the_christoffel_matrix_of_m(params):
     for qi, qdi in zip(q, qd):
         np.testing.assert_allclose(C(qi, qdi, p), christoffel_C(qi, qdi, p), rtol=1e-7,
                                    atol=1e-7)
-
-
-def trajectory(p, seed, steps=200, dt=2e-3):
-    """States along a trajectory of the plant driven by random held torques (RK4)."""
-    rng = np.random.default_rng(seed)
-    x = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.uniform(-2.0, 2.0, 3)])
-    states = []
-    for k in range(steps):
-        tau = rng.uniform(-50.0, 50.0, 3) + G(x[:3], p)
-        assert advance(x, tau, k * dt, dt, 2, p, NO_DISTURBANCE, 1.0) == RUNNING
-        states.append(x.copy())
-    return np.array(states)
-
-
-def test_mdot_minus_2c_skew_symmetric_along_trajectories(params):
-    p = params.as_array()
-    largest_mdot = 0.0
-    for seed in range(3):
-        for x in trajectory(p, seed):
-            q, qd = x[:3], x[3:]
-            mdot = np.einsum('kij,k->ij', dM_dq(q, p), qd)
-            largest_mdot = max(largest_mdot, np.abs(mdot).max())
-            n = mdot - 2.0 * C(q, qd, p)
-            scale = np.abs(mdot).max() + 2.0 * np.abs(C(q, qd, p)).max()
-            np.testing.assert_allclose(n + n.T, 0.0, atol=1e-8 * scale + 1e-12)
-            # Equivalent statement: the quadratic form of N vanishes for any vector.
-            w = np.sin(np.arange(3) + x.sum())
-            assert abs(w @ n @ w) <= 1e-8 * scale + 1e-12
-    assert largest_mdot > 1.0  # the property is not checked on a trivially constant M
 
 
 def test_inverse_forward_dynamics_round_trip(params):
