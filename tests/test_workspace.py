@@ -10,6 +10,7 @@ import ast
 import os
 import subprocess
 import textwrap
+import tomllib
 
 from catkin_pkg.package import parse_package
 import pytest
@@ -197,6 +198,13 @@ def test_node_packages_share_a_layer_so_that_none_imports_another():
     assert len({LAYERS[package] for package in NODE_PACKAGES}) == 1
     assert all(LAYERS[package] > LAYERS[base] for package in NODE_PACKAGES
                for base in ('cyl_arm_model', 'cyl_arm_interface'))
+
+
+def test_every_package_s_tests_are_collected_by_the_suite():
+    with open(os.path.join(ROOT, 'pyproject.toml'), 'rb') as stream:
+        testpaths = tomllib.load(stream)['tool']['pytest']['ini_options']['testpaths']
+    for package in PACKAGES:
+        assert f'ros2_ws/src/{package}/test' in testpaths, package
 
 
 def test_every_package_has_a_place_in_the_stack():
