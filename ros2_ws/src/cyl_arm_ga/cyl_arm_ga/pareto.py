@@ -1,4 +1,5 @@
-"""Tuning for deployment (SPEC 5.1), ROS-free: NSGA-II over a plant set on the twin.
+"""Tuning for deployment (SPEC 5.1), ROS-free: NSGA-II over a plant set (on the twin, or on
+the workers of a run through problems.RosPlantSetProblem).
 
     result = tune_for_deployment(ParetoSettings())      # the defaults of SPEC 5.1
     result.chosen_config                                # ControllerConfig to deploy
@@ -11,8 +12,9 @@ on, so any gain set that diverges somewhere is dominated by every one that does 
 chosen point is the lowest mean ISE among front points whose mean chattering is at most
 `chattering_limit` (default: the fuzzy_smc preset's mean chattering over the same plants).
 
-`ParetoTuning` runs it one generation at a time (the optimizer node reports, publishes and
-checkpoints between generations); `tune_for_deployment` runs it to its end.
+`ParetoTuning` runs it one generation at a time (a run.Run reports, publishes and
+checkpoints between generations); `tune_for_deployment` runs it to its end on the twin,
+writing nothing (`tune()` runs it with a run directory, on the twin or over ROS).
 """
 
 from dataclasses import dataclass
