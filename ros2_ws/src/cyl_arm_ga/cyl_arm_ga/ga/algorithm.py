@@ -208,16 +208,10 @@ class GA(AskTell):
                        function_tolerance=number(state['options']['function_tolerance'],
                                                  math.inf))
         ga = cls(GAOptions(**options))
-        ga._rng.bit_generator.state = state['rng']
-        ga.generation = state['generation']
-        ga.evaluations = state['evaluations']
+        ga._restore(state)
         ga._last_improvement = state['last_improvement']
         ga._sigma = state['sigma']
-        ga.stop_reason = state['stop_reason']
-        ga._initial = array_of_json(state['initial'])
-        ga._z = array_of_json(state['population'])
         ga._f = array_of_json(state['fitness'])
-        ga._pending = array_of_json(state['pending'])
         ga._n_crossover = state['n_crossover']
         ga._parent_f = array_of_json(state['parent_fitness'])
         ga.history = [dict(h, **{k: number(h[k], math.inf)

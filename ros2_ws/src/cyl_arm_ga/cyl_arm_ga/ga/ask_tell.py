@@ -13,6 +13,7 @@ import numpy as np
 
 from cyl_arm_ga.ga import operators as op
 from cyl_arm_ga.ga.termination import MESSAGES
+from cyl_arm_ga.strict_json import array_of_json
 
 
 class AskTell:
@@ -56,6 +57,17 @@ class AskTell:
             budget = self._termination.remaining(self.evaluations)
             self._pending = z if budget is None else z[:budget]
         return self._encoding.decode(self._pending)
+
+    def _restore(self, state):
+        """Take from a state_dict what both algorithms keep alike: the generator, the
+        counts, the stop reason and the encoded initial, current and pending individuals."""
+        self._rng.bit_generator.state = state['rng']
+        self.generation = state['generation']
+        self.evaluations = state['evaluations']
+        self.stop_reason = state['stop_reason']
+        self._initial = array_of_json(state['initial'])
+        self._z = array_of_json(state['population'])
+        self._pending = array_of_json(state['pending'])
 
     def _next_batch(self):
         raise NotImplementedError

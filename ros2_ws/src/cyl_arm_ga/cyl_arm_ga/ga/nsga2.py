@@ -245,17 +245,11 @@ class NSGA2(AskTell):
         if state.get('version') != STATE_VERSION:
             raise ValueError(f"unsupported NSGA-II state version {state.get('version')!r}")
         moga = cls(NSGA2Options(**state['options']))
-        moga._rng.bit_generator.state = state['rng']
-        moga.generation = state['generation']
-        moga.evaluations = state['evaluations']
-        moga.stop_reason = state['stop_reason']
-        moga._initial = array_of_json(state['initial'])
-        moga._z = array_of_json(state['population'])
+        moga._restore(state)
         moga._f = array_of_json(state['objectives'])
         moga._cv = array_of_json(state['violation'])
         moga._rank = None if state['rank'] is None else np.array(state['rank'], dtype=np.int64)
         moga._crowding = array_of_json(state['crowding'])
-        moga._pending = array_of_json(state['pending'])
         moga.history = [dict(h, min=[float(v) for v in array_of_json(h['min'])])
                         for h in state['history']]
         return moga
