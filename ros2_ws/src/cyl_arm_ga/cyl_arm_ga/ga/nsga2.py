@@ -38,6 +38,7 @@ import numpy as np
 
 from cyl_arm_ga.ga import operators as op
 from cyl_arm_ga.ga.ask_tell import AskTell
+from cyl_arm_ga.ga.options import check
 from cyl_arm_ga.ga.options import CROSSOVERS
 from cyl_arm_ga.ga.options import is_int
 from cyl_arm_ga.ga.options import JOINT_GROUPS
@@ -79,11 +80,6 @@ class NSGA2Options:
 
     def __post_init__(self):
         normalise(self)
-
-        def check(ok, message):
-            if not ok:
-                raise ValueError(message)
-
         check(is_int(self.n_genes, 1), f'n_genes must be an integer >= 1, got {self.n_genes}')
         check(is_int(self.n_objectives, 1),
               f'n_objectives must be an integer >= 1, got {self.n_objectives}')

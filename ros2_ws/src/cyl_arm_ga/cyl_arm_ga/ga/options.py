@@ -29,6 +29,12 @@ def normalise(options):
     object.__setattr__(options, 'ratio_step', tuple(float(v) for v in options.ratio_step))
 
 
+def check(ok, message):
+    """ValueError(message) unless `ok`: an option's check."""
+    if not ok:
+        raise ValueError(message)
+
+
 def is_int(v, low):
     """Whether `v` is an integer (not a bool) >= low."""
     return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= low
@@ -65,11 +71,6 @@ class GAOptions:
 
     def __post_init__(self):
         normalise(self)
-
-        def check(ok, message):
-            if not ok:
-                raise ValueError(message)
-
         check(is_int(self.n_genes, 1), f'n_genes must be an integer >= 1, got {self.n_genes}')
         check(is_int(self.population_size, 2),
               f'population_size must be an integer >= 2, got {self.population_size}')
