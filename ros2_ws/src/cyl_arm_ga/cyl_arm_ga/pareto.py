@@ -1,9 +1,9 @@
 """Tuning for deployment (SPEC 5.1), ROS-free: NSGA-II over a plant set (on the twin, or on
 the workers of a run through problems.RosPlantSetProblem).
 
-    result = tune_for_deployment(ParetoSettings())      # the defaults of SPEC 5.1
+    from cyl_arm_ga import tune, TuningSettings
+    result = tune(TuningSettings(objective='pareto'))   # the defaults of SPEC 5.1
     result.chosen_config                                # ControllerConfig to deploy
-    result.front_x, result.front_f                      # the front: genes, objectives
 
 Ten genes, c1 … c6, λ1 … λ3 and the boundary layer φ of the `smc` law. Two objectives over
 the tuning plant set (plants 0 … N−1 of seed `plant_seed`, SPEC 4.1): the mean ISE and the
@@ -12,9 +12,8 @@ on, so any gain set that diverges somewhere is dominated by every one that does 
 chosen point is the lowest mean ISE among front points whose mean chattering is at most
 `chattering_limit` (default: the fuzzy_smc preset's mean chattering over the same plants).
 
-`ParetoTuning` runs it one generation at a time (a run.Run reports, publishes and
-checkpoints between generations); `tune_for_deployment` runs it to its end on the twin,
-writing nothing (`tune()` runs it with a run directory, on the twin or over ROS).
+`ParetoTuning` runs it one generation at a time; a run.Run (what `tune()` and the optimizer
+run) reports, publishes and checkpoints between generations.
 """
 
 from dataclasses import dataclass
@@ -189,16 +188,6 @@ class ParetoTuning:
             chosen=index, limit_met=met, chattering_limit=self.chattering_limit,
             chosen_config=config, presets=self.presets, generations=self.moga.generation,
             evaluations=self.moga.evaluations, history=self.moga.history)
-
-
-def tune_for_deployment(settings=None, callback=None):
-    """Run the deployment tuning to its end; `callback(tuning)` after every generation."""
-    tuning = ParetoTuning(settings or ParetoSettings())
-    while not tuning.done:
-        tuning.step()
-        if callback is not None:
-            callback(tuning)
-    return tuning.result()
 
 
 ACCEPTANCE_SEED = 2      # SPEC 4.1: acceptance plants, never seen in tuning

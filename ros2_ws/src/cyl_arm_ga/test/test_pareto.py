@@ -14,7 +14,6 @@ from cyl_arm_ga.pareto import config_of
 from cyl_arm_ga.pareto import ParetoSettings
 from cyl_arm_ga.pareto import ParetoTuning
 from cyl_arm_ga.pareto import plant_set_metrics
-from cyl_arm_ga.pareto import tune_for_deployment
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset
 
@@ -44,16 +43,23 @@ def test_the_chosen_point_is_the_lowest_ise_within_the_chattering_limit():
     assert choose(F, np.ones(4), 1e6) == (None, False)
 
 
+def run_to_end(settings):
+    """NSGA-II on the plant set, generation by generation to its end, writing nothing."""
+    tuning = ParetoTuning(settings)
+    while not tuning.done:
+        tuning.step()
+    return tuning.result()
+
+
 def test_same_seed_same_front_and_the_choice_is_on_it():
     settings = ParetoSettings(plants=2, population_size=8, max_generations=3, seed=4)
-    a, b = tune_for_deployment(settings), tune_for_deployment(settings)
+    a, b = run_to_end(settings), run_to_end(settings)
     assert np.array_equal(a.front_x, b.front_x) and np.array_equal(a.front_f, b.front_f)
     assert a.evaluations == 32 and a.front_diverged.shape == (a.front_x.shape[0], 2)
     if a.chosen is not None:
         assert not a.front_diverged[a.chosen].any()
         assert a.chosen_config.boundary_layer == a.front_x[a.chosen, 9]
-    other = tune_for_deployment(ParetoSettings(plants=2, population_size=8,
-                                               max_generations=3, seed=5))
+    other = run_to_end(ParetoSettings(plants=2, population_size=8, max_generations=3, seed=5))
     assert not np.array_equal(other.front_x, a.front_x)
 
 
@@ -67,7 +73,7 @@ def test_the_default_limit_is_the_fuzzy_presets_mean_chattering_on_the_tuning_pl
 @pytest.fixture(scope='module')
 def default_tuning():
     """The default deployment tuning (SPEC 5.1 defaults, as `make run` runs it)."""
-    return tune_for_deployment(ParetoSettings())
+    return run_to_end(ParetoSettings())
 
 
 @pytest.mark.slow  # the default tuning: a search of about a minute
@@ -97,7 +103,7 @@ def test_the_chosen_config_carries_its_boundary_layer_and_the_scenarios_limits()
 
 
 def test_the_tuning_core_is_ros_free():
-    """`tune_for_deployment` can be called without ROS: no rclpy, messages or plotting."""
+    """The deployment tuning imports without ROS: no rclpy, messages or plotting."""
     program = ('import sys, cyl_arm_ga.pareto; print(sorted({m.split(".")[0] for m in '
                'sys.modules} & {"rclpy", "std_msgs", "sensor_msgs", "matplotlib"}))')
     out = subprocess.run([sys.executable, '-c', program], capture_output=True, text=True,
