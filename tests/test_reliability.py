@@ -447,7 +447,7 @@ def test_malformed_smc_parameter_files_exit_non_zero_naming_file_and_key(process
         assert key is None or key in reason, output
 
 
-def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_path):
+def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_path, capsys):
     not_yaml = tmp_path / 'not_yaml.yaml'
     not_yaml.write_text('/**:\n  ros__parameters:\n    c1: [20.0\n')
     wrong_type = tmp_path / 'wrong_type.yaml'
@@ -472,9 +472,20 @@ def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_
         "--plants: not SEED:N (two integers, like 2:30): '30'": ['--plants', '30'],
         '--plants: SEED must be >= 0': ['--plants=-1:3'],
     }
-    started = {reason: processes.start([executable('cyl_arm_ga', 'evaluate'), *arguments],
+    # Each refusal from evaluate's main, in this process; the first two (one refused by the
+    # parser, one by main's own checks) also from the executable, at once.
+    from cyl_arm_ga.evaluate import main
+    wrong = []
+    for reason, arguments in cases.items():
+        with pytest.raises(SystemExit) as exited:
+            main(arguments)
+        output = capsys.readouterr().err
+        if exited.value.code != 2 or reason not in output[output.index('evaluate: error:'):]:
+            wrong.append(f'{arguments}: exit {exited.value.code}: {output}')
+    assert not wrong, '\n'.join(wrong)
+    started = {reason: processes.start([executable('cyl_arm_ga', 'evaluate'), *cases[reason]],
                                        stdin=subprocess.DEVNULL)
-               for reason, arguments in cases.items()}
+               for reason in ("invalid choice: 'tcp'", '--namespace must be absolute')}
     for reason, process in started.items():
         output, _ = process.communicate(timeout=120)
         assert process.returncode == 2, output
@@ -509,27 +520,20 @@ def test_diverging_individuals_cost_the_penalty_and_a_row_of_diverged_csv_and_th
 
 
 # -- two runs at once -------------------------------------------------------------------------
-def test_two_runs_on_two_domains_do_not_disturb_each_other(
+def test_runs_on_two_domains_and_in_two_namespaces_do_not_disturb_each_other(
         processes, tmp_path, reference, spare_domains):
+    """Three runs at once: two on two domains of this session's own, both on /w1 and /w2,
+    and a third on the first domain in a namespace of its own."""
+    first, second = spare_domains(2)
     runs = []
-    for domain in spare_domains(2):  # two domains of this session's own
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        runs.append(start_optimizer(processes, tmp_path, f'domain{domain}', *SMALL, *OVER_ROS,
-                                    'record:=none', env=env))  # both on /w1 and /w2
+    for name, domain, namespace in (('domain_a', first, None), ('domain_b', second, None),
+                                    ('namespaced', first, '/run_c')):
+        runs.append(start_optimizer(processes, tmp_path, name, *SMALL, *OVER_ROS,
+                                    'record:=none', namespace=namespace,
+                                    env=dict(os.environ, ROS_DOMAIN_ID=str(domain))))
     for optimizer, output, log in runs:
         assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
         result = result_of(output)
         assert_same_result(result, reference)
         assert result['worker_replacements'] == 0, log.read_text()
-
-
-def test_two_runs_on_one_domain_in_two_namespaces_do_not_disturb_each_other(
-        processes, tmp_path, reference):
-    runs = [start_optimizer(processes, tmp_path, name, *SMALL, *OVER_ROS, 'record:=none',
-                            namespace=f'/{name}') for name in ('run_a', 'run_b')]
-    for optimizer, output, log in runs:
-        assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
-        result = result_of(output)
-        assert_same_result(result, reference)
-        assert result['worker_replacements'] == 0, log.read_text()
-    assert processes_of('/run_a') == processes_of('/run_b') == []
+    assert processes_of('/run_c') == []
