@@ -93,29 +93,43 @@ def test_get_prints_the_label_and_id(managed, ros2_many):
     assert (plain.returncode, plain.stderr) == (1, 'Node not found\n')  # not managed
 
 
-def test_set_makes_a_transition_by_label_or_id(managed, ros2):
-    configured = ros2('lifecycle', 'set', '/controller', 'configure', *LOOKUP)
-    assert (configured.returncode, configured.stdout, configured.stderr) == (
+def state_of(node):
+    """The label of a managed node's current state, read in this process (rclpy keeps it
+    in the node's state machine, with no public getter)."""
+    return node._state_machine.current_state[1]
+
+
+def test_set_makes_a_transition_by_label_or_id(managed, ros2, ros2_many):
+    # /controller by label, /arm/driver by id; each round's commands at once
+    by_label, by_id = ros2_many([('lifecycle', 'set', '/controller', 'configure', *LOOKUP),
+                                 ('lifecycle', 'set', '/arm/driver', '1', *LOOKUP)])
+    assert (by_label.returncode, by_label.stdout, by_label.stderr) == (
         0, 'Transitioning successful\n', '')
-    assert ros2('lifecycle', 'get', '/controller', *LOOKUP).stdout == 'inactive [2]\n'
-    assert ros2('lifecycle', 'set', '/controller', '3', *LOOKUP).stdout == \
-        'Transitioning successful\n'
-    assert ros2('lifecycle', 'get', '/controller', *LOOKUP).stdout == 'active [3]\n'
-    unknown = ros2('lifecycle', 'set', '/controller', 'configure', *LOOKUP)
+    assert (by_id.returncode, by_id.stdout, by_id.stderr) == (
+        0, 'Transitioning successful\n', '')
+    activated, configured = ros2_many([('lifecycle', 'set', '/controller', '3', *LOOKUP),
+                                       ('lifecycle', 'get', '/arm/driver', *LOOKUP)])
+    assert activated.stdout == 'Transitioning successful\n'
+    assert configured.stdout == 'inactive [2]\n'
+    unknown, active = ros2_many([('lifecycle', 'set', '/controller', 'configure', *LOOKUP),
+                                 ('lifecycle', 'get', '/controller', *LOOKUP)])
     assert (unknown.returncode, unknown.stdout, unknown.stderr) == (
         1, '', 'Unknown transition requested, available ones are:\n'
                '- deactivate [4]\n- shutdown [7]\n')
+    assert active.stdout == 'active [3]\n'
+    assert state_of(managed['/controller']) == 'active'  # the unknown one changed nothing
     assert ros2('lifecycle', 'set', '/controller', 'deactivate', *LOOKUP).returncode == 0
-    assert ros2('lifecycle', 'get', '/controller', *LOOKUP).stdout == 'inactive [2]\n'
+    assert state_of(managed['/controller']) == 'inactive'
 
 
-def test_a_refused_transition_says_so_with_exit_code_zero(managed, ros2):
+def test_a_refused_transition_says_so_with_exit_code_zero(managed, ros2_many):
     managed['/arm/driver'].set_parameters([Parameter('refuse_configure', value=True)])
-    failed = ros2('lifecycle', 'set', '/arm/driver', 'configure', *LOOKUP)
+    failed, missing = ros2_many([
+        ('lifecycle', 'set', '/arm/driver', 'configure', *LOOKUP),
+        ('lifecycle', 'set', '/no_such_node', 'configure', '--spin-time', '0.1')])
     assert (failed.returncode, failed.stdout, failed.stderr) == (
         0, '', 'Transitioning failed\n')
-    assert ros2('lifecycle', 'get', '/arm/driver', *LOOKUP).stdout == 'unconfigured [1]\n'
-    missing = ros2('lifecycle', 'set', '/no_such_node', 'configure', '--spin-time', '0.1')
+    assert state_of(managed['/arm/driver']) == 'unconfigured'
     assert (missing.returncode, missing.stderr) == (1, 'Node not found\n')
 
 

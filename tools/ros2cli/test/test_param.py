@@ -63,14 +63,16 @@ def test_set_reports_the_node_answer_and_keeps_refused_values(graph, ros2_many):
     assert graph.gains.get_parameter('mode').value == 'lockstep'
 
 
-def test_set_then_get(graph, ros2):
+def test_set_then_get(graph, ros2, ros2_many):
     result = ros2('param', 'set', '/gains', 'gain', '7.25', *NODE_TIMEOUT)
     assert (result.returncode, result.stdout) == (0, 'Set parameter successful\n')
     assert graph.gains.get_parameter('gain').value == 7.25
-    result = ros2('param', 'set', '/gains', 'gain', '-3.0', *NODE_TIMEOUT)
-    assert result.stderr.startswith('Setting parameter failed: gain must be >= 0')
-    assert ros2('param', 'get', '/gains', 'gain', *NODE_TIMEOUT).stdout == (
-        'Double value is: 7.25\n')
+    # a refused set and a get at once: the get answers 7.25 whichever comes first
+    refused, got = ros2_many([('param', 'set', '/gains', 'gain', '-3.0', *NODE_TIMEOUT),
+                              ('param', 'get', '/gains', 'gain', *NODE_TIMEOUT)])
+    assert refused.stderr.startswith('Setting parameter failed: gain must be >= 0')
+    assert got.stdout == 'Double value is: 7.25\n'
+    assert graph.gains.get_parameter('gain').value == 7.25
 
 
 def test_list_and_describe(graph, ros2_many):
@@ -121,7 +123,7 @@ DUMP = """\
 """
 
 
-def test_dump_loads_back_with_params_file(graph, ros2, processes, tmp_path):
+def test_dump_loads_back_with_params_file(graph, ros2, ros2_many, processes, tmp_path):
     node = graph.add('gains', namespace='/dumped')
     node.set_parameters([Parameter('gain', value=0.125)])
     result = ros2('param', 'dump', '/dumped/gains', *NODE_TIMEOUT)
@@ -136,20 +138,23 @@ def test_dump_loads_back_with_params_file(graph, ros2, processes, tmp_path):
     for line in restored.stdout:  # the node prints 'ready' once it spins
         if line == 'ready\n':
             break
-    result = ros2('param', 'get', '/dumped/gains', 'gain', *NODE_TIMEOUT)
-    assert result.stdout == 'Double value is: 0.125\n'
-    assert yaml.safe_load(ros2('param', 'dump', '/dumped/gains', *NODE_TIMEOUT).stdout) == (
-        yaml.safe_load(DUMP))
+    got, dumped = ros2_many([('param', 'get', '/dumped/gains', 'gain', *NODE_TIMEOUT),
+                             ('param', 'dump', '/dumped/gains', *NODE_TIMEOUT)])
+    assert got.stdout == 'Double value is: 0.125\n'
+    assert yaml.safe_load(dumped.stdout) == yaml.safe_load(DUMP)
 
 
-def test_load_sets_each_parameter_and_reports_refusals(graph, ros2, tmp_path):
+def test_load_sets_each_parameter_and_reports_refusals(graph, ros2_many, tmp_path):
     path = tmp_path / 'gains.yaml'
     path.write_text(yaml.dump({
         '/**': {'ros__parameters': {'label': 'slow'}},
         '/gains': {'ros__parameters': {'gain': 1e-05, 'fuzzy': {'phi_s': 0.5},
                                        'weights': [4.0, 5.0], 'mode': 'realtime'}},
         '/other_node': {'ros__parameters': {'count': 99}}}))
-    result = ros2('param', 'load', '/gains', str(path), *NODE_TIMEOUT)
+    # with and without the wildcard section at once: both set the same values but `label`
+    result, without_wildcard = ros2_many([
+        ('param', 'load', '/gains', str(path), *NODE_TIMEOUT),
+        ('param', 'load', '/gains', str(path), '--no-use-wildcard', *NODE_TIMEOUT)])
     assert result.returncode == 0
     assert result.stdout == ''.join(f'Set parameter {name} successful\n' for name in [
         'label', 'fuzzy.phi_s', 'gain', 'weights'])
@@ -160,5 +165,5 @@ def test_load_sets_each_parameter_and_reports_refusals(graph, ros2, tmp_path):
     assert list(values.pop('weights')) == [4.0, 5.0]
     # a double stays a double (1e-05 is no string), other nodes' sections are not applied
     assert values == {'label': 'slow', 'gain': 1e-05, 'fuzzy.phi_s': 0.5, 'count': 3}
-    result = ros2('param', 'load', '/gains', str(path), '--no-use-wildcard', *NODE_TIMEOUT)
-    assert 'label' not in result.stdout
+    assert without_wildcard.returncode == 0
+    assert 'label' not in without_wildcard.stdout
