@@ -61,13 +61,13 @@ def test_echo_adapts_to_a_transient_local_publisher(ros_context, graph, ros2):
     assert (result.returncode, result.stdout) == (0, 'data: kept\n---\n')
 
 
-def test_echo_of_an_unknown_topic(ros2):
-    result = ros2('topic', 'echo', '/not_published', '--spin-time', '0.2')
+def test_echo_of_an_unknown_topic(ros2_many):
+    result, invalid = ros2_many([('topic', 'echo', '/not_published', '--spin-time', '0.2'),
+                                 ('topic', 'echo', '/x', 'no_such_msgs/msg/X')])
     assert result.returncode == 1
     assert result.stdout == 'WARNING: topic [/not_published] does not appear to be published yet\n'
     assert result.stderr == 'Could not determine the type for the passed topic\n'
-    result = ros2('topic', 'echo', '/x', 'no_such_msgs/msg/X')
-    assert (result.returncode, result.stderr) == (1, 'The passed message type is invalid\n')
+    assert (invalid.returncode, invalid.stderr) == (1, 'The passed message type is invalid\n')
 
 
 def test_echo_with_a_type_waits_and_times_out(ros2):
@@ -111,10 +111,15 @@ def test_hz_reports_the_rate_about_once_a_second(graph):
     assert int(reports[-1][3]) == 20
 
 
-def test_pub_once_and_times(ros_context, graph, ros2):
+def test_pub_once_and_times(ros_context, graph, ros2, ros2_many):
     received = []
     graph.joints.create_subscription(String, '/chatter', received.append, 10)
-    result = ros2('topic', 'pub', '/chatter', 'std_msgs/msg/String', 'data: hello', '--once')
+    # with a message that cannot be built at once: it publishes nothing
+    result, unbuilt = ros2_many([
+        ('topic', 'pub', '/chatter', 'std_msgs/msg/String', 'data: hello', '--once'),
+        ('topic', 'pub', '/chatter', 'std_msgs/msg/String', 'nope: 1', '--once')])
+    assert unbuilt.returncode == 1
+    assert unbuilt.stderr.startswith('Failed to populate field: ')
     assert result.returncode == 0
     # --once waits for a matching subscription, saying so once a second while it waits
     waiting, loop = result.stdout.split('publisher: beginning loop\n')
@@ -132,9 +137,6 @@ def test_pub_once_and_times(ros_context, graph, ros2):
     while len(received) < 4 and time.monotonic() < deadline:
         time.sleep(0.05)
     assert [m.data for m in received] == ['hello', '', '', '']
-    result = ros2('topic', 'pub', '/chatter', 'std_msgs/msg/String', 'nope: 1', '--once')
-    assert result.returncode == 1
-    assert result.stderr.startswith('Failed to populate field: ')
 
 
 def test_list_info_and_type(graph, ros2_many):
