@@ -139,31 +139,37 @@ RUNS = 3  # fresh processes of each command, started at once (how often --no-dae
 FAST_DDS_LOG = re.compile(r'\[[A-Z_]+ (Error|Warning|Info)\]')  # `[RTPS_TRANSPORT_SHM Error] ...`
 
 
-def fresh_commands(command):
-    """The outputs (lines) and exit codes of RUNS fresh `ros2 <command>` processes at once."""
+def fresh_commands(*commands, runs=RUNS):
+    """The exit codes and outputs (lines) of `runs` fresh `ros2 <command>` processes of each
+    command, all at once, in order."""
     batch = [subprocess.Popen(['ros2', *command], text=True, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE) for _ in range(RUNS)]
+                              stderr=subprocess.PIPE) for command in commands
+             for _ in range(runs)]
     outputs = [p.communicate(timeout=COMMAND_TIMEOUT) for p in batch]
     return [(p.returncode, out.splitlines(), err) for p, (out, err) in zip(batch, outputs)]
 
 
 def test_every_fresh_graph_command_sees_the_live_system_through_the_daemon(live_system):
+    outputs = iter(fresh_commands(*[command for command, _ in GRAPH_COMMANDS]))
     for command, expected in GRAPH_COMMANDS:
-        for run, (code, lines, errors) in enumerate(fresh_commands(command)):
+        for run in range(RUNS):
+            code, lines, errors = next(outputs)
             assert (code, lines) == (0, expected), (
                 f'ros2 {" ".join(command)}, run {run + 1} of {RUNS}: {lines} {errors}')
 
 
 def test_without_the_daemon_a_fresh_command_may_miss_but_never_invents(live_system):
-    for command, expected in GRAPH_COMMANDS:
-        for code, lines, errors in fresh_commands((*command, '--no-daemon')):
-            # Fast DDS logs to stdout by default (its StdoutConsumer): participants starting
-            # at once can print a transport error line there, with the real ros2cli too.
-            printed = [line for line in lines if not FAST_DDS_LOG.search(line)]
-            # a miss leaves out what discovery did not show in time; it never invents anything
-            invented = sorted(set(printed) - set(expected))
-            assert not invented, (f'ros2 {" ".join(command)} --no-daemon printed what is not '
-                                  f'in the graph: {invented} (exit {code}) {errors}')
+    """One fresh process of each command, at once (RUNS of each: `make bench`, figure 7)."""
+    outputs = fresh_commands(*[(*command, '--no-daemon') for command, _ in GRAPH_COMMANDS],
+                             runs=1)
+    for (command, expected), (code, lines, errors) in zip(GRAPH_COMMANDS, outputs):
+        # Fast DDS logs to stdout by default (its StdoutConsumer): participants starting
+        # at once can print a transport error line there, with the real ros2cli too.
+        printed = [line for line in lines if not FAST_DDS_LOG.search(line)]
+        # a miss leaves out what discovery did not show in time; it never invents anything
+        invented = sorted(set(printed) - set(expected))
+        assert not invented, (f'ros2 {" ".join(command)} --no-daemon printed what is not '
+                              f'in the graph: {invented} (exit {code}) {errors}')
 
 
 @pytest.fixture(scope='module')
@@ -239,16 +245,19 @@ def test_param_set_refused_keeps_the_old_value(live_system):
 
 
 def test_param_describe_shows_the_gain_range_rclpy_enforces(live_system):
-    described = ros2('param', 'describe', f'{NS}/smc', 'c1')
-    assert described.stdout == (
+    # the description and a refused set at once (the set is refused whichever comes first)
+    (_, described, _), (_, refused, refusal) = fresh_commands(
+        ('param', 'describe', f'{NS}/smc', 'c1'),
+        ('param', 'set', f'{NS}/smc', 'c1', '2000000.0'), runs=1)  # above the maximum
+    described = ''.join(line + '\n' for line in described)
+    assert described == (
         'Parameter name: c1\n'
         '  Type: double\n'
         '  Description: Joint 1 a, weight of e (>= 0)\n'
         '  Constraints:\n'
         '    Min value: 0.0\n'
         '    Max value: 1000000.0\n'), described
-    refused = ros2('param', 'set', f'{NS}/smc', 'c1', '2000000.0')  # above the maximum
-    assert 'Setting parameter failed' in refused.stderr and 'c1' in refused.stderr, refused
+    assert 'Setting parameter failed' in refusal and 'c1' in refusal, (refused, refusal)
     assert ros2('param', 'get', f'{NS}/smc', 'c1').stdout == 'Double value is: 20.0\n'
 
 
