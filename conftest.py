@@ -114,7 +114,7 @@ def _end_hung_session(config, nodeid):
 
 
 ROS_FIXTURES = {'processes', 'module_processes', 'ros_context', 'spare_domains',
-                'output_lines', 'graph', 'ros2', 'ros2_many'}
+                'spin_in_thread', 'output_lines', 'graph', 'ros2', 'ros2_many'}
 
 
 @pytest.hookimpl(tryfirst=True)  # before `-m` selects by the marks
@@ -246,6 +246,32 @@ def ros_context():
     rclpy.init(context=context)
     yield context
     rclpy.try_shutdown(context=context)
+
+
+class SpunNodes:
+    """Nodes of one rclpy context, spun by one executor in a thread of their own: their
+    callbacks run while the test waits. `close()` ends the thread and destroys the nodes."""
+
+    def __init__(self, *nodes):
+        from rclpy.executors import SingleThreadedExecutor
+        self._nodes = nodes
+        self.executor = SingleThreadedExecutor(context=nodes[0].context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._thread.start()
+
+    def close(self):
+        self.executor.shutdown()
+        self._thread.join(5.0)
+        for node in self._nodes:
+            node.destroy_node()
+
+
+@pytest.fixture
+def spin_in_thread():
+    """`spin_in_thread(*nodes)`: a SpunNodes, which the test closes."""
+    return SpunNodes
 
 
 def _wait_until(predicate, timeout, interval=0.05):

@@ -111,7 +111,7 @@ class Arm:
     command received with the monotonic time it arrived.
     """
 
-    def __init__(self, context, namespace):
+    def __init__(self, context, namespace, spin_in_thread):
         self.node = rclpy.create_node('arm_driver', namespace=namespace, context=context)
         self.state_publisher = self.node.create_publisher(JointState, 'joint_states',
                                                           BROADCASTER_QOS)
@@ -124,15 +124,10 @@ class Arm:
         self.done = threading.Event()
         self.sim = None
         self._lock = threading.Lock()
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spun = spin_in_thread(self.node)
 
     def close(self):
-        self.executor.shutdown()
-        self.thread.join(5.0)
-        self.node.destroy_node()
+        self.spun.close()
 
     def connected(self):
         """This node's state writer sees the smc's reader, its command reader the writer."""
@@ -215,10 +210,10 @@ def test_the_gains_file_carries_the_scenario_s_limits(tuned_gains):
 
 
 def test_the_smc_tracks_an_arm_of_other_names_and_clock_then_stops_it(
-        tuned_gains, processes, ros_context):
+        tuned_gains, processes, ros_context, spin_in_thread):
     namespace = '/real_arm'
     smc = processes.start(smc_command('smc', namespace, tuned_gains), stdin=subprocess.DEVNULL)
-    arm = Arm(ros_context, namespace)
+    arm = Arm(ros_context, namespace, spin_in_thread)
     try:
         wait_for(arm.connected, START_TIMEOUT, 'the smc (its state reader, command writer)',
                  smc)
@@ -273,12 +268,12 @@ class Lifecycle:
 
 
 def test_the_managed_smc_commands_between_activate_and_deactivate(
-        tuned_gains, processes, ros_context):
+        tuned_gains, processes, ros_context, spin_in_thread):
     namespace = '/real_arm_managed'
     smc = processes.start(smc_command('smc_managed', namespace, tuned_gains),
                           stdin=subprocess.DEVNULL)
     lifecycle = Lifecycle(ros_context, namespace)
-    arm = Arm(ros_context, namespace)
+    arm = Arm(ros_context, namespace, spin_in_thread)
     try:
         wait_for(lifecycle.ready, START_TIMEOUT, 'the lifecycle services of smc_managed', smc)
         assert lifecycle.state() == 'unconfigured'

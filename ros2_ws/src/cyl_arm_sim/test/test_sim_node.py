@@ -17,7 +17,6 @@ import re
 import signal
 import struct
 import subprocess
-import threading
 import time
 
 from ament_index_python.packages import get_package_prefix
@@ -25,7 +24,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -135,7 +133,7 @@ class Probe:
     `since` (system time, ns; the sim's transient-local history) are ignored.
     """
 
-    def __init__(self, context, namespace):
+    def __init__(self, context, namespace, spin_in_thread):
         self.node = rclpy.create_node('probe', namespace=namespace, context=context)
         self.states = []  # JointState, each state once, in arrival order
         self.resends = 0
@@ -153,15 +151,10 @@ class Probe:
             EPISODE_STATES_QOS)
         self.reset_client = self.node.create_client(Trigger, 'sim/reset')
         self.parameters = AsyncParameterClient(self.node, 'sim')
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spun = spin_in_thread(self.node)
 
     def close(self):
-        self.executor.shutdown()
-        self.thread.join(5.0)
-        self.node.destroy_node()
+        self.spun.close()
 
     def subscribe_states(self, respond=None):
         """joint_states, transient local: with what the sim published before this node."""
@@ -240,10 +233,10 @@ def sim_command(namespace, *parameters):
 
 
 @pytest.fixture
-def probe(ros_context, request):
+def probe(ros_context, request, spin_in_thread):
     """A probe in a namespace of the test's own, where the test starts its sim."""
     namespace = '/sim_test_' + re.sub(r'\W', '_', request.node.name)[:60]
-    probe = Probe(ros_context, namespace)
+    probe = Probe(ros_context, namespace, spin_in_thread)
     yield probe
     probe.close()
 
@@ -289,11 +282,11 @@ def shared_sim(tmp_path_factory):
 
 
 @pytest.fixture
-def episode(shared_sim, ros_context, wait_until):
+def episode(shared_sim, ros_context, wait_until, spin_in_thread):
     """A probe on the shared sim at the start of a fresh episode: the sim was reset, and
     probe.states[0] is its state at t = 0. probe.log() is the sim's output since then."""
     process, log_path = shared_sim
-    probe = Probe(ros_context, SHARED_NAMESPACE)
+    probe = Probe(ros_context, SHARED_NAMESPACE, spin_in_thread)
     try:
         probe.wait_ready(wait_until, process)
         probe.since = time.time_ns()  # nothing the previous tests left in the history

@@ -168,7 +168,7 @@ class Loop:
     k + 1 only then, so no state is missed here however slowly this process runs.
     """
 
-    def __init__(self, context, namespace):
+    def __init__(self, context, namespace, spin_in_thread):
         self.node = rclpy.create_node('loop', namespace=namespace, context=context)
         self.states, self.commands, self.statuses = [], [], []
         self.diagnostics = {topic: [] for topic in DIAGNOSTICS}
@@ -193,15 +193,10 @@ class Loop:
                                  STATUS_QOS)
         self.reset_client = node.create_client(Trigger, 'sim/reset')
         self.smc = AsyncParameterClient(node, 'smc')
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spun = spin_in_thread(node)
 
     def close(self):
-        self.executor.shutdown()
-        self.thread.join(5.0)
-        self.node.destroy_node()
+        self.spun.close()
 
     def _state_callback(self, msg, info):
         with self._lock:
@@ -370,10 +365,10 @@ def shared_pair():
 
 
 @pytest.fixture
-def loop(shared_pair, ros_context, wait_until):
+def loop(shared_pair, ros_context, wait_until, spin_in_thread):
     """A relay on the shared pair, at the first state of a fresh episode with the preset's
     gains: loop.states[0] is the state at t = 0 and loop.commands[0] the answer to it."""
-    loop = Loop(ros_context, SHARED_NAMESPACE)
+    loop = Loop(ros_context, SHARED_NAMESPACE, spin_in_thread)
     try:
         loop.wait_ready(wait_until, *shared_pair)
         # the first call after the services matched: sent again if unanswered (idempotent)
@@ -405,7 +400,8 @@ def core_episode(scenario, config):
     return np.array(positions), np.array(efforts)
 
 
-def test_the_preset_episode_over_ros_is_the_core_loops(processes, ros_context, wait_until):
+def test_the_preset_episode_over_ros_is_the_core_loops(processes, ros_context, wait_until,
+                                                       spin_in_thread):
     """smc loaded with --params-file conventional_smc.yaml, sim in lockstep (1khz, 0.2 s):
     the episode is the core loop's (Simulator + law in this process) — trajectory and efforts
     bit for bit (the optimizer's runner and twin: cyl_arm_ga/test/test_ros_episode_runner)."""
@@ -416,7 +412,7 @@ def test_the_preset_episode_over_ros_is_the_core_loops(processes, ros_context, w
         sim_command(namespace, 'scenario:=1khz', 'mode:=lockstep', 'duration:=0.2',
                     'autostart:=false'),
         smc_command(namespace, 'conventional_smc'))]
-    loop = Loop(ros_context, namespace)
+    loop = Loop(ros_context, namespace, spin_in_thread)
     try:
         loop.wait_ready(wait_until, *started)
         assert loop.get(wait_until) == config_values(CONVENTIONAL)  # from the file
@@ -530,12 +526,12 @@ def test_the_diagnostic_topics_carry_the_state_stamp_and_the_step_values(loop, w
 
 
 # -- fuzzy memory and resets -----------------------------------------------------------------
-def test_a_reset_clears_the_fuzzy_memory(processes, ros_context, wait_until):
+def test_a_reset_clears_the_fuzzy_memory(processes, ros_context, wait_until, spin_in_thread):
     namespace = '/smc_test_fuzzy'
     started = [processes.start(command, stdin=subprocess.DEVNULL) for command in (
         sim_command(namespace, 'scenario:=1khz', 'mode:=lockstep', 'autostart:=false'),
         smc_command(namespace, 'fuzzy_smc'))]
-    loop = Loop(ros_context, namespace)
+    loop = Loop(ros_context, namespace, spin_in_thread)
     try:
         loop.wait_ready(wait_until, *started)
         fuzzy = load_preset('fuzzy_smc')
