@@ -250,18 +250,21 @@ def test_a_killed_optimizer_leaves_no_worker_and_resumes_to_the_same_result(
     assert processes_of(namespace) == []
 
 
-def episode_starts(ros_context, namespace):
-    """Receive times (ns) of the 'running' statuses of the workers' sims: episode starts."""
+def episode_starts(ros_context, namespaces):
+    """{namespace: receive times (ns) of the 'running' statuses of its workers' sims}: the
+    episode starts of the runs in `namespaces`, and the executor that receives them."""
     node = rclpy.create_node('episode_watch', context=ros_context)
-    starts = []
+    starts = {namespace: [] for namespace in namespaces}
 
-    def status_callback(message):
+    def status_callback(namespace, message):
         if dict((v.key, v.value) for v in message.values).get('status') == 'running':
-            starts.append(time.time_ns())
-    for worker in ('w1', 'w2'):
-        node.create_subscription(DiagnosticStatus, f'{namespace}/{worker}/sim/status',
-                                 status_callback,
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            starts[namespace].append(time.time_ns())
+    for namespace in namespaces:
+        for worker in ('w1', 'w2'):
+            node.create_subscription(
+                DiagnosticStatus, f'{namespace}/{worker}/sim/status',
+                lambda message, namespace=namespace: status_callback(namespace, message),
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     return starts, executor
@@ -276,46 +279,69 @@ def stop_watching(executor):
         node.destroy_node()
 
 
-@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
-        processes, tmp_path, wait_until, reference, signum, ros_context):
-    namespace = f'/rel_{signum.name.lower()}'
-    starts, executor = episode_starts(ros_context, namespace)
+def checkpoint_written(output_dir):
+    """The modification time (ns) of a run's checkpoint.json, None before the first."""
     try:
-        optimizer, output, log = start_optimizer(
-            processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=all', namespace=namespace)
+        return (output_dir / 'checkpoint.json').stat().st_mtime_ns
+    except FileNotFoundError:
+        return None
 
-        def spun_until(predicate):
-            executor.spin_once(timeout_sec=0.02)
-            return predicate()
-        assert wait_until(lambda: spun_until(lambda: checkpoint_generation(output) >= 0),
-                          RUN_TIMEOUT), log.read_text()
-        written = (output / 'checkpoint.json').stat().st_mtime_ns
-        # into an episode of generation 1: one started after generation 0's checkpoint
-        assert wait_until(lambda: spun_until(lambda: starts and starts[-1] > written),
-                          RUN_TIMEOUT), 'no episode of generation 1 started'
+
+STOP_SIGNALS = {signal.SIGINT: '/rel_sigint', signal.SIGTERM: '/rel_sigterm'}
+
+
+def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
+        processes, tmp_path, wait_until, reference, ros_context):
+    """A run for each signal, both at once (in two namespaces), each stopped in an episode of
+    generation 1: one that started after generation 0's checkpoint."""
+    starts, executor = episode_starts(ros_context, STOP_SIGNALS.values())
+    runs = {signum: start_optimizer(processes, tmp_path, signum.name, *SMALL, *OVER_ROS,
+                                    'record:=all', namespace=namespace)
+            for signum, namespace in STOP_SIGNALS.items()}
+    stopped = {}  # signal: the run's processes when it was sent
+
+    def stop_those_in_generation_1():
+        executor.spin_once(timeout_sec=0.02)
+        for signum, (optimizer, output, _) in runs.items():
+            written = checkpoint_written(output)
+            namespace = STOP_SIGNALS[signum]
+            if signum in stopped or written is None or not any(
+                    start > written for start in starts[namespace]):
+                continue
+            run = processes_of(namespace)
+            assert optimizer.pid in run and len(run) == 1 + WORKER_PROCESSES, command_lines()
+            os.kill(optimizer.pid, signum)
+            stopped[signum] = run
+        return len(stopped) == len(runs)
+    try:
+        assert wait_until(stop_those_in_generation_1, RUN_TIMEOUT), (
+            f'no episode of generation 1 started in the runs of '
+            f'{sorted(s.name for s in set(runs) - set(stopped))}')
     finally:
         stop_watching(executor)
-    run = processes_of(namespace)
-    assert optimizer.pid in run and len(run) == 1 + WORKER_PROCESSES, command_lines()
-    os.kill(optimizer.pid, signum)
-    assert optimizer.wait(timeout=60) == 130, log.read_text()
-    text = log.read_text()
-    assert f'stopped by {signum.name}; checkpoint kept in {output}' in text
-    assert 'Traceback' not in text
-    # Workers ended and reaped before the optimizer exited: nothing left, not even a zombie.
-    assert all(gone(pid) for pid in run if pid != optimizer.pid), command_lines()
-    assert processes_of(namespace) == []
-    # The bag was closed (metadata.yaml written) and reads.
-    assert (output / 'bag' / 'metadata.yaml').is_file()
-    with Reader(output / 'bag') as bag:
-        assert bag.message_count > 0
-    stopped_at = checkpoint_generation(output)
-    assert 0 <= stopped_at < 3
-    resumed = run_optimizer(output, *SMALL, 'record:=none', 'resume:=true',
-                            namespace=namespace)
-    assert resumed.returncode == 0, resumed.stderr
-    assert_same_result(result_of(output), reference)
+    resumed = {}
+    for signum, (optimizer, output, log) in runs.items():
+        assert optimizer.wait(timeout=60) == 130, log.read_text()
+        text = log.read_text()
+        assert f'stopped by {signum.name}; checkpoint kept in {output}' in text
+        assert 'Traceback' not in text
+        # Workers ended and reaped before the optimizer exited: nothing left, not even a
+        # zombie.
+        assert all(gone(pid) for pid in stopped[signum] if pid != optimizer.pid), \
+            command_lines()
+        assert processes_of(STOP_SIGNALS[signum]) == []
+        # The bag was closed (metadata.yaml written) and reads.
+        assert (output / 'bag' / 'metadata.yaml').is_file()
+        with Reader(output / 'bag') as bag:
+            assert bag.message_count > 0
+        assert 0 <= checkpoint_generation(output) < 3
+        resumed[signum] = processes.start(
+            optimizer_command(output, *SMALL, 'record:=none', 'resume:=true',
+                              namespace=STOP_SIGNALS[signum]), stdin=subprocess.DEVNULL)
+    for signum, process in resumed.items():
+        output, _ = process.communicate(timeout=RUN_TIMEOUT)
+        assert process.returncode == 0, output
+        assert_same_result(result_of(runs[signum][1]), reference)
 
 
 @pytest.fixture
