@@ -150,12 +150,6 @@ def checkpoint_generation(output_dir):
 
 def test_a_run_over_two_worker_hosts_survives_losing_one(processes, hosts, tmp_path,
                                                          wait_until):
-    twin = subprocess.run([executable('cyl_arm_ga', 'optimizer'), '--ros-args',
-                           '-p', f'output_dir:={tmp_path / "twin"}', *_p(SMALL)],
-                          capture_output=True, text=True, timeout=RUN_TIMEOUT)
-    assert twin.returncode == 0, twin.stderr
-    reference = json.loads((tmp_path / 'twin' / 'result.json').read_text())
-
     h1, h2 = hosts.workers
     start_worker(processes, hosts, h1, '/h1', tmp_path / 'h1')
     start_worker(processes, hosts, h2, '/h2', tmp_path / 'h2')
@@ -179,11 +173,19 @@ def test_a_run_over_two_worker_hosts_survives_losing_one(processes, hosts, tmp_p
     assert started and optimizer.poll() is None, \
         f'no generation done within {RUN_TIMEOUT:g} s, or the optimizer ended:\n{logs()}'
     hosts.cut(h1)
+    # the reference: the twin's run of the same settings, alongside the rest of the run (not
+    # at its start, where a worker's first step takes seconds of the two cores)
+    twin = processes.start([executable('cyl_arm_ga', 'optimizer'), '--ros-args',
+                            '-p', f'output_dir:={tmp_path / "twin"}', *_p(SMALL)],
+                           stdin=subprocess.DEVNULL)
     assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, logs()
     text = log.read_text()
     assert f'worker /h1 failed (/h1: no progress for {STALL_TIMEOUT:g} s' in text, logs()
     assert 'dropping it' in text, logs()
     assert 'worker /h2 failed' not in text, logs()
+    twin_output, _ = twin.communicate(timeout=RUN_TIMEOUT)
+    assert twin.returncode == 0, twin_output
+    reference = json.loads((tmp_path / 'twin' / 'result.json').read_text())
     result = json.loads((output / 'result.json').read_text())
     for key in RESULT_KEYS:
         assert result[key] == reference[key], key

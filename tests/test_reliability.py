@@ -524,11 +524,14 @@ def test_diverging_individuals_cost_the_penalty_and_a_row_of_diverged_csv_and_th
     """In 1khz, seed 2's first generation has two individuals that diverge (the twin says)."""
     settings = ('scenario:=1khz', 'population_size:=4', 'max_generations:=1', 'seed:=2',
                 'verify:=none', 'record:=none')
-    twin = run_optimizer(tmp_path / 'twin', *settings)
-    assert twin.returncode == 0, twin.stderr
     namespace = '/rel_diverge'
-    over_ros = run_optimizer(tmp_path / 'ros', *settings, *OVER_ROS, namespace=namespace)
-    assert over_ros.returncode == 0, over_ros.stderr
+    twin, over_ros = [  # at once
+        processes.start(optimizer_command(tmp_path / name, *settings, *more,
+                                          namespace=run_namespace), stdin=subprocess.DEVNULL)
+        for name, more, run_namespace in (('twin', (), None), ('ros', OVER_ROS, namespace))]
+    for run in (twin, over_ros):
+        output, _ = run.communicate(timeout=RUN_TIMEOUT)
+        assert run.returncode == 0, output
     assert_same_result(result_of(tmp_path / 'ros'), result_of(tmp_path / 'twin'))
     history = (tmp_path / 'ros' / 'history.csv').read_text().splitlines()
     assert len(history) == 3  # header, generations 0 and 1: the GA went on
