@@ -276,9 +276,11 @@ def test_param_dump_loads_back_with_params_file(live_system, tmp_path, processes
         lambda node: [] if '/copy/smc/get_parameters' in dict(
             node.get_service_names_and_types()) else ['/copy/smc/get_parameters'],
         START_TIMEOUT, 'the copied smc')
-    value = ros2('param', 'get', '/copy/smc', 'lambda1')
-    assert value.stdout == 'Double value is: 42.5\n', value
-    assert ros2('param', 'set', f'{NS}/smc', 'lambda1', '50.0').returncode == 0
+    (_, value, errors), (restored, _, _) = fresh_commands(
+        ('param', 'get', '/copy/smc', 'lambda1'),
+        ('param', 'set', f'{NS}/smc', 'lambda1', '50.0'), runs=1)
+    assert value == ['Double value is: 42.5'], (value, errors)
+    assert restored == 0
 
 
 def test_service_call_resets_the_sim(live_system):
@@ -300,13 +302,13 @@ def test_bag_of_an_optimizer_run_shows_in_info_and_plays_to_echo(
         capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     bag = tmp_path / 'run' / 'bag'
-    info = ros2('bag', 'info', str(bag))
+    echo = processes.start(['ros2', 'topic', 'echo', '/bagrun/w1/joint_states',
+                            'sensor_msgs/msg/JointState', '--once'])
+    info = ros2('bag', 'info', str(bag))  # while the echo starts
     assert info.returncode == 0, info.stderr
     assert re.search(r'Topic: /bagrun/w1/joint_states \| Type: sensor_msgs/msg/JointState '
                      r'\| Count: \d+ \| Serialization Format: cdr', info.stdout), info.stdout
     assert re.search(r'Topic: /bagrun/optimizer/best_fitness .*Count: 2 ', info.stdout)
-    echo = processes.start(['ros2', 'topic', 'echo', '/bagrun/w1/joint_states',
-                            'sensor_msgs/msg/JointState', '--once'])
     # the echo's subscription is in the graph before the first message plays
     wait_for_daemon_graph(
         lambda node: [] if node.count_subscribers('/bagrun/w1/joint_states') else ['echo'],
