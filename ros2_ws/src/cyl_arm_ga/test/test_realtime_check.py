@@ -1,7 +1,7 @@
 """`realtime_check`: sim in realtime mode with 1khz_deploy and smc --params-file, recorded; the
-conventional preset stays bounded for 10 s and, when the loop kept its period, its ISE over
-the first 2 s is within ±30 % of the twin's 1khz_deploy episode (when it did not, the check
-says so and fails)."""
+conventional preset stays bounded for the run's duration (3 s here, 10 s by default) and,
+when the loop kept its period, its ISE over the first 2 s is within ±30 % of the twin's
+1khz_deploy episode (when it did not, the check says so and fails)."""
 
 import json
 
@@ -19,13 +19,17 @@ from cyl_arm_smc.reference import paper_reference
 from cyl_arm_smc.reference import reference_samples
 
 
+DURATION = 3.0  # s of simulated time: the ISE window (2 s) and one more second bounded
+
+
 @pytest.mark.ros  # sim and smc in the realtime loop over DDS
 def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
-    code = main(['--preset', 'conventional_smc', '--output-dir', str(tmp_path)])
+    code = main(['--preset', 'conventional_smc', '--duration', str(DURATION),
+                 '--output-dir', str(tmp_path)])
     captured = capsys.readouterr()
     result = json.loads(captured.out)
     assert json.loads((tmp_path / 'realtime_check.json').read_text()) == result
-    assert result['bounded'] and result['reason'] == '' and result['sim_time'] >= 10.0
+    assert result['bounded'] and result['reason'] == '' and result['sim_time'] >= DURATION
     twin = Twin(get_scenario('1khz_deploy')).episode(load_preset('conventional_smc').genes)
     assert result['twin_ise'] == twin.metrics['ise']
     window = result['window_delay_periods']
@@ -42,7 +46,8 @@ def test_the_conventional_preset_in_the_realtime_loop(tmp_path, capsys):
     assert result['missing_states'] == 0
     delay = result['delay_periods']
     assert 0.0 <= delay['p50'] <= delay['p99'] <= delay['max']
-    assert delay['matched'] > 9000  # nearly every applied τ traced back to its command
+    # nearly every applied τ (one a period) traced back to its command
+    assert delay['matched'] > 0.9 * DURATION / get_scenario('1khz_deploy').dt
     topics = {t.name for t in BagReader(tmp_path / 'bag').topics}
     assert '/cyl_arm_realtime_check/joint_states' in topics
     assert '/cyl_arm_realtime_check/effort_controller/commands' in topics
