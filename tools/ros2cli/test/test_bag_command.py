@@ -312,26 +312,27 @@ def test_split_by_size_plays_back_whole(tmp_path, processes, talker, ros_context
         assert listener.indices(topic) == found[topic]
 
 
-def test_play_refuses_bad_input_with_one_line(tmp_path, ros2):
+def test_play_refuses_bad_input_with_one_line(tmp_path, ros2_many):
     with BagWriter(tmp_path / 'short') as bag:
         bag.write_message(JOINTS, joint_state(0), 1_000_000_000)
-    overrides = tmp_path / 'qos.yaml'
     cases = {
         'durability: forever': "[ERROR] [ros2bag]: '{}': invalid QoS of topic "
                                "'/joint_states': unknown QoS policy value 'forever'",
         '[1, 2': "[ERROR] [ros2bag]: '{}' is not YAML",
         '- depth: 3': "[ERROR] [ros2bag]: '{}' is not a map of topic names to QoS policies",
     }
-    for entry, expected in cases.items():
+    files = {}
+    for i, entry in enumerate(cases):
+        files[entry] = tmp_path / f'qos_{i}.yaml'
         text = f'{JOINTS}:\n  {entry}\n' if entry.startswith('durability') else entry + '\n'
-        overrides.write_text(text)
-        refused = ros2('bag', 'play', str(tmp_path / 'short'),
-                       '--qos-profile-overrides-path', str(overrides))
+        files[entry].write_text(text)
+    *refusals, missing, rate = ros2_many(  # each at once
+        [('bag', 'play', str(tmp_path / 'short'), '--qos-profile-overrides-path', str(path))
+         for path in [*files.values(), tmp_path / 'absent.yaml']]
+        + [('bag', 'play', str(tmp_path / 'short'), '--rate', '0')])
+    for (entry, expected), refused in zip(cases.items(), refusals):
         assert refused.returncode == 1, refused
-        assert refused.stderr.startswith(expected.format(overrides)), refused.stderr
+        assert refused.stderr.startswith(expected.format(files[entry])), refused.stderr
         assert len(refused.stderr.strip().splitlines()) == 1, refused
-    missing = ros2('bag', 'play', str(tmp_path / 'short'),
-                   '--qos-profile-overrides-path', str(tmp_path / 'absent.yaml'))
     assert missing.returncode == 1 and 'absent.yaml' in missing.stderr, missing
-    rate = ros2('bag', 'play', str(tmp_path / 'short'), '--rate', '0')
     assert (rate.returncode, rate.stderr) == (1, 'Invalid rate: must be positive\n'), rate
