@@ -9,6 +9,7 @@ keeps its workers and goes on to the twin's result.
 
 import csv
 import json
+import os
 import re
 import subprocess
 
@@ -25,9 +26,9 @@ def diverged_rows(run_directory):
         return list(csv.DictReader(stream))
 
 
-def start_evaluate(processes, *arguments):
+def start_evaluate(processes, *arguments, env=None):
     return processes.start([executable('cyl_arm_ga', 'evaluate'), *arguments],
-                           stdin=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                           stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
 
 
 def report_of(process):
@@ -41,15 +42,18 @@ PRESETS = ('conventional_smc', 'table2')
 
 
 def test_evaluate_on_the_printed_model_diverges_at_the_same_time_over_ros_and_on_the_twin(
-        processes):
-    # the twin's reports run beside the ROS ones, which run one after the other (one namespace)
+        processes, spare_domains):
+    # every report at once: the twin's, and the ROS ones each on a domain of its own (each
+    # spawns its worker in the same namespace)
     twins = [start_evaluate(processes, *PRINTED_MODEL, '--preset', preset, '--backend', 'twin')
              for preset in PRESETS]
+    over_ros = [start_evaluate(processes, *PRINTED_MODEL, '--preset', preset, '--backend', 'ros',
+                               env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+                for preset, domain in zip(PRESETS, spare_domains(len(PRESETS)))]
     default_model = start_evaluate(processes, '--scenario', '1khz_quick',
                                    '--preset', 'conventional_smc')
-    for preset, twin_process in zip(PRESETS, twins):
-        ros = report_of(start_evaluate(processes, *PRINTED_MODEL, '--preset', preset,
-                                       '--backend', 'ros'))
+    for twin_process, ros_process in zip(twins, over_ros):
+        ros = report_of(ros_process)
         twin = report_of(twin_process)
         for report in (twin, ros):
             assert report['model'] == 'paper' and report['fitness'] == 1e6, report
