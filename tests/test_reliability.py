@@ -8,6 +8,7 @@ bit for bit (test_optimizer). Each run has a namespace of its own (`-r __ns:=/re
 workers are /rel_.../w1 and /w2) and its processes are found by their command lines in /proc.
 """
 
+import concurrent.futures
 import csv
 import json
 import os
@@ -158,23 +159,22 @@ def reference(tmp_path_factory):
 
 
 # -- a worker killed or hung mid-episode ---------------------------------------------------
-# pair: a composed worker (the default), sim and smc: one of a worker's two processes. Each
-# failure (a process that exits, a worker that stalls) on each layout; `make soak` runs each
-# signal on each of the three processes (CYL_ARM_SOAK=1).
-FAULTS = [('pair', signal.SIGKILL), ('pair', signal.SIGSTOP), ('sim', signal.SIGKILL),
-          ('smc', signal.SIGSTOP)]
+# On each layout, two runs at once: in one a worker's process exits (SIGKILL), in the other it
+# stalls (SIGSTOP). composed: its pair (the default); separate: its sim in one, its smc in the
+# other. `make soak` (CYL_ARM_SOAK=1) runs each signal on each of the three processes, alone.
+FAULTS = {'composed': [('pair', signal.SIGKILL), ('pair', signal.SIGSTOP)],
+          'separate': [('sim', signal.SIGKILL), ('smc', signal.SIGSTOP)]}
 if os.environ.get('CYL_ARM_SOAK'):
-    FAULTS = [(node, signum) for node in ('pair', 'sim', 'smc')
-              for signum in (signal.SIGKILL, signal.SIGSTOP)]
+    FAULTS = {f'{signum.name}-{node}': [(node, signum)] for node in ('pair', 'sim', 'smc')
+              for signum in (signal.SIGKILL, signal.SIGSTOP)}
 
 
-@pytest.mark.parametrize('node, signum', FAULTS,
-                         ids=[f'{signum.name}-{node}' for node, signum in FAULTS])
-def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
-        processes, tmp_path, wait_until, reference, node, signum):
+def a_worker_fails_mid_episode(processes, tmp_path, wait_until, reference, node, signum):
+    """A run whose worker w1 gets `signum` on its `node` process in generation 1: the failure
+    is found, the process ended and replaced, and the run ends with the fault-free result."""
     namespace = f'/rel_{node}_{signum.name.lower()}'
     optimizer, output, log = start_optimizer(
-        processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=none',
+        processes, tmp_path, namespace[1:], *SMALL, *OVER_ROS, 'record:=none',
         f'stall_timeout:={STALL_TIMEOUT}',
         'compose_workers:=' + ('true' if node == 'pair' else 'false'), namespace=namespace)
     # From the first checkpoint on, both workers are busy with generation 1.
@@ -210,6 +210,16 @@ def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
     assert_same_result(result, reference)
     assert result['worker_replacements'] >= 1
     assert processes_of(namespace) == []
+
+
+@pytest.mark.parametrize('faults', FAULTS.values(), ids=FAULTS.keys())
+def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
+        processes, tmp_path, wait_until, reference, faults):
+    with concurrent.futures.ThreadPoolExecutor(len(faults)) as runs:
+        started = [runs.submit(a_worker_fails_mid_episode, processes, tmp_path, wait_until,
+                               reference, node, signum) for node, signum in faults]
+        for run in started:
+            run.result()  # its failed assertion, if any
 
 
 # -- the optimizer killed, interrupted, out of disk ----------------------------------------
