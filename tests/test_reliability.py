@@ -8,6 +8,7 @@ bit for bit (test_optimizer). Each run has a namespace of its own (`-r __ns:=/re
 workers are /rel_.../w1 and /w2) and its processes are found by their command lines in /proc.
 """
 
+import concurrent.futures
 import csv
 import json
 import os
@@ -158,23 +159,22 @@ def reference(tmp_path_factory):
 
 
 # -- a worker killed or hung mid-episode ---------------------------------------------------
-# pair: a composed worker (the default), sim and smc: one of a worker's two processes. Each
-# failure (a process that exits, a worker that stalls) on each layout; `make soak` runs each
-# signal on each of the three processes (CYL_ARM_SOAK=1).
-FAULTS = [('pair', signal.SIGKILL), ('pair', signal.SIGSTOP), ('sim', signal.SIGKILL),
-          ('smc', signal.SIGSTOP)]
+# On each layout, two runs at once: in one a worker's process exits (SIGKILL), in the other it
+# stalls (SIGSTOP). composed: its pair (the default); separate: its sim in one, its smc in the
+# other. `make soak` (CYL_ARM_SOAK=1) runs each signal on each of the three processes, alone.
+FAULTS = {'composed': [('pair', signal.SIGKILL), ('pair', signal.SIGSTOP)],
+          'separate': [('sim', signal.SIGKILL), ('smc', signal.SIGSTOP)]}
 if os.environ.get('CYL_ARM_SOAK'):
-    FAULTS = [(node, signum) for node in ('pair', 'sim', 'smc')
-              for signum in (signal.SIGKILL, signal.SIGSTOP)]
+    FAULTS = {f'{signum.name}-{node}': [(node, signum)] for node in ('pair', 'sim', 'smc')
+              for signum in (signal.SIGKILL, signal.SIGSTOP)}
 
 
-@pytest.mark.parametrize('node, signum', FAULTS,
-                         ids=[f'{signum.name}-{node}' for node, signum in FAULTS])
-def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
-        processes, tmp_path, wait_until, reference, node, signum):
+def a_worker_fails_mid_episode(processes, tmp_path, wait_until, reference, node, signum):
+    """A run whose worker w1 gets `signum` on its `node` process in generation 1: the failure
+    is found, the process ended and replaced, and the run ends with the fault-free result."""
     namespace = f'/rel_{node}_{signum.name.lower()}'
     optimizer, output, log = start_optimizer(
-        processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=none',
+        processes, tmp_path, namespace[1:], *SMALL, *OVER_ROS, 'record:=none',
         f'stall_timeout:={STALL_TIMEOUT}',
         'compose_workers:=' + ('true' if node == 'pair' else 'false'), namespace=namespace)
     # From the first checkpoint on, both workers are busy with generation 1.
@@ -210,6 +210,16 @@ def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
     assert_same_result(result, reference)
     assert result['worker_replacements'] >= 1
     assert processes_of(namespace) == []
+
+
+@pytest.mark.parametrize('faults', FAULTS.values(), ids=FAULTS.keys())
+def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
+        processes, tmp_path, wait_until, reference, faults):
+    with concurrent.futures.ThreadPoolExecutor(len(faults)) as runs:
+        started = [runs.submit(a_worker_fails_mid_episode, processes, tmp_path, wait_until,
+                               reference, node, signum) for node, signum in faults]
+        for run in started:
+            run.result()  # its failed assertion, if any
 
 
 # -- the optimizer killed, interrupted, out of disk ----------------------------------------
@@ -250,18 +260,21 @@ def test_a_killed_optimizer_leaves_no_worker_and_resumes_to_the_same_result(
     assert processes_of(namespace) == []
 
 
-def episode_starts(ros_context, namespace):
-    """Receive times (ns) of the 'running' statuses of the workers' sims: episode starts."""
+def episode_starts(ros_context, namespaces):
+    """{namespace: receive times (ns) of the 'running' statuses of its workers' sims}: the
+    episode starts of the runs in `namespaces`, and the executor that receives them."""
     node = rclpy.create_node('episode_watch', context=ros_context)
-    starts = []
+    starts = {namespace: [] for namespace in namespaces}
 
-    def status_callback(message):
+    def status_callback(namespace, message):
         if dict((v.key, v.value) for v in message.values).get('status') == 'running':
-            starts.append(time.time_ns())
-    for worker in ('w1', 'w2'):
-        node.create_subscription(DiagnosticStatus, f'{namespace}/{worker}/sim/status',
-                                 status_callback,
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            starts[namespace].append(time.time_ns())
+    for namespace in namespaces:
+        for worker in ('w1', 'w2'):
+            node.create_subscription(
+                DiagnosticStatus, f'{namespace}/{worker}/sim/status',
+                lambda message, namespace=namespace: status_callback(namespace, message),
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     return starts, executor
@@ -276,46 +289,69 @@ def stop_watching(executor):
         node.destroy_node()
 
 
-@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
-        processes, tmp_path, wait_until, reference, signum, ros_context):
-    namespace = f'/rel_{signum.name.lower()}'
-    starts, executor = episode_starts(ros_context, namespace)
+def checkpoint_written(output_dir):
+    """The modification time (ns) of a run's checkpoint.json, None before the first."""
     try:
-        optimizer, output, log = start_optimizer(
-            processes, tmp_path, 'run', *SMALL, *OVER_ROS, 'record:=all', namespace=namespace)
+        return (output_dir / 'checkpoint.json').stat().st_mtime_ns
+    except FileNotFoundError:
+        return None
 
-        def spun_until(predicate):
-            executor.spin_once(timeout_sec=0.02)
-            return predicate()
-        assert wait_until(lambda: spun_until(lambda: checkpoint_generation(output) >= 0),
-                          RUN_TIMEOUT), log.read_text()
-        written = (output / 'checkpoint.json').stat().st_mtime_ns
-        # into an episode of generation 1: one started after generation 0's checkpoint
-        assert wait_until(lambda: spun_until(lambda: starts and starts[-1] > written),
-                          RUN_TIMEOUT), 'no episode of generation 1 started'
+
+STOP_SIGNALS = {signal.SIGINT: '/rel_sigint', signal.SIGTERM: '/rel_sigterm'}
+
+
+def test_sigint_and_sigterm_stop_cleanly_and_the_run_resumes(
+        processes, tmp_path, wait_until, reference, ros_context):
+    """A run for each signal, both at once (in two namespaces), each stopped in an episode of
+    generation 1: one that started after generation 0's checkpoint."""
+    starts, executor = episode_starts(ros_context, STOP_SIGNALS.values())
+    runs = {signum: start_optimizer(processes, tmp_path, signum.name, *SMALL, *OVER_ROS,
+                                    'record:=all', namespace=namespace)
+            for signum, namespace in STOP_SIGNALS.items()}
+    stopped = {}  # signal: the run's processes when it was sent
+
+    def stop_those_in_generation_1():
+        executor.spin_once(timeout_sec=0.02)
+        for signum, (optimizer, output, _) in runs.items():
+            written = checkpoint_written(output)
+            namespace = STOP_SIGNALS[signum]
+            if signum in stopped or written is None or not any(
+                    start > written for start in starts[namespace]):
+                continue
+            run = processes_of(namespace)
+            assert optimizer.pid in run and len(run) == 1 + WORKER_PROCESSES, command_lines()
+            os.kill(optimizer.pid, signum)
+            stopped[signum] = run
+        return len(stopped) == len(runs)
+    try:
+        assert wait_until(stop_those_in_generation_1, RUN_TIMEOUT), (
+            f'no episode of generation 1 started in the runs of '
+            f'{sorted(s.name for s in set(runs) - set(stopped))}')
     finally:
         stop_watching(executor)
-    run = processes_of(namespace)
-    assert optimizer.pid in run and len(run) == 1 + WORKER_PROCESSES, command_lines()
-    os.kill(optimizer.pid, signum)
-    assert optimizer.wait(timeout=60) == 130, log.read_text()
-    text = log.read_text()
-    assert f'stopped by {signum.name}; checkpoint kept in {output}' in text
-    assert 'Traceback' not in text
-    # Workers ended and reaped before the optimizer exited: nothing left, not even a zombie.
-    assert all(gone(pid) for pid in run if pid != optimizer.pid), command_lines()
-    assert processes_of(namespace) == []
-    # The bag was closed (metadata.yaml written) and reads.
-    assert (output / 'bag' / 'metadata.yaml').is_file()
-    with Reader(output / 'bag') as bag:
-        assert bag.message_count > 0
-    stopped_at = checkpoint_generation(output)
-    assert 0 <= stopped_at < 3
-    resumed = run_optimizer(output, *SMALL, 'record:=none', 'resume:=true',
-                            namespace=namespace)
-    assert resumed.returncode == 0, resumed.stderr
-    assert_same_result(result_of(output), reference)
+    resumed = {}
+    for signum, (optimizer, output, log) in runs.items():
+        assert optimizer.wait(timeout=60) == 130, log.read_text()
+        text = log.read_text()
+        assert f'stopped by {signum.name}; checkpoint kept in {output}' in text
+        assert 'Traceback' not in text
+        # Workers ended and reaped before the optimizer exited: nothing left, not even a
+        # zombie.
+        assert all(gone(pid) for pid in stopped[signum] if pid != optimizer.pid), \
+            command_lines()
+        assert processes_of(STOP_SIGNALS[signum]) == []
+        # The bag was closed (metadata.yaml written) and reads.
+        assert (output / 'bag' / 'metadata.yaml').is_file()
+        with Reader(output / 'bag') as bag:
+            assert bag.message_count > 0
+        assert 0 <= checkpoint_generation(output) < 3
+        resumed[signum] = processes.start(
+            optimizer_command(output, *SMALL, 'record:=none', 'resume:=true',
+                              namespace=STOP_SIGNALS[signum]), stdin=subprocess.DEVNULL)
+    for signum, process in resumed.items():
+        output, _ = process.communicate(timeout=RUN_TIMEOUT)
+        assert process.returncode == 0, output
+        assert_same_result(result_of(runs[signum][1]), reference)
 
 
 @pytest.fixture
@@ -447,7 +483,7 @@ def test_malformed_smc_parameter_files_exit_non_zero_naming_file_and_key(process
         assert key is None or key in reason, output
 
 
-def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_path):
+def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_path, capsys):
     not_yaml = tmp_path / 'not_yaml.yaml'
     not_yaml.write_text('/**:\n  ros__parameters:\n    c1: [20.0\n')
     wrong_type = tmp_path / 'wrong_type.yaml'
@@ -472,9 +508,20 @@ def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_
         "--plants: not SEED:N (two integers, like 2:30): '30'": ['--plants', '30'],
         '--plants: SEED must be >= 0': ['--plants=-1:3'],
     }
-    started = {reason: processes.start([executable('cyl_arm_ga', 'evaluate'), *arguments],
+    # Each refusal from evaluate's main, in this process; the first two (one refused by the
+    # parser, one by main's own checks) also from the executable, at once.
+    from cyl_arm_ga.evaluate import main
+    wrong = []
+    for reason, arguments in cases.items():
+        with pytest.raises(SystemExit) as exited:
+            main(arguments)
+        output = capsys.readouterr().err
+        if exited.value.code != 2 or reason not in output[output.index('evaluate: error:'):]:
+            wrong.append(f'{arguments}: exit {exited.value.code}: {output}')
+    assert not wrong, '\n'.join(wrong)
+    started = {reason: processes.start([executable('cyl_arm_ga', 'evaluate'), *cases[reason]],
                                        stdin=subprocess.DEVNULL)
-               for reason, arguments in cases.items()}
+               for reason in ("invalid choice: 'tcp'", '--namespace must be absolute')}
     for reason, process in started.items():
         output, _ = process.communicate(timeout=120)
         assert process.returncode == 2, output
@@ -487,11 +534,14 @@ def test_diverging_individuals_cost_the_penalty_and_a_row_of_diverged_csv_and_th
     """In 1khz, seed 2's first generation has two individuals that diverge (the twin says)."""
     settings = ('scenario:=1khz', 'population_size:=4', 'max_generations:=1', 'seed:=2',
                 'verify:=none', 'record:=none')
-    twin = run_optimizer(tmp_path / 'twin', *settings)
-    assert twin.returncode == 0, twin.stderr
     namespace = '/rel_diverge'
-    over_ros = run_optimizer(tmp_path / 'ros', *settings, *OVER_ROS, namespace=namespace)
-    assert over_ros.returncode == 0, over_ros.stderr
+    twin, over_ros = [  # at once
+        processes.start(optimizer_command(tmp_path / name, *settings, *more,
+                                          namespace=run_namespace), stdin=subprocess.DEVNULL)
+        for name, more, run_namespace in (('twin', (), None), ('ros', OVER_ROS, namespace))]
+    for run in (twin, over_ros):
+        output, _ = run.communicate(timeout=RUN_TIMEOUT)
+        assert run.returncode == 0, output
     assert_same_result(result_of(tmp_path / 'ros'), result_of(tmp_path / 'twin'))
     history = (tmp_path / 'ros' / 'history.csv').read_text().splitlines()
     assert len(history) == 3  # header, generations 0 and 1: the GA went on
@@ -509,27 +559,20 @@ def test_diverging_individuals_cost_the_penalty_and_a_row_of_diverged_csv_and_th
 
 
 # -- two runs at once -------------------------------------------------------------------------
-def test_two_runs_on_two_domains_do_not_disturb_each_other(
+def test_runs_on_two_domains_and_in_two_namespaces_do_not_disturb_each_other(
         processes, tmp_path, reference, spare_domains):
+    """Three runs at once: two on two domains of this session's own, both on /w1 and /w2,
+    and a third on the first domain in a namespace of its own."""
+    first, second = spare_domains(2)
     runs = []
-    for domain in spare_domains(2):  # two domains of this session's own
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        runs.append(start_optimizer(processes, tmp_path, f'domain{domain}', *SMALL, *OVER_ROS,
-                                    'record:=none', env=env))  # both on /w1 and /w2
+    for name, domain, namespace in (('domain_a', first, None), ('domain_b', second, None),
+                                    ('namespaced', first, '/run_c')):
+        runs.append(start_optimizer(processes, tmp_path, name, *SMALL, *OVER_ROS,
+                                    'record:=none', namespace=namespace,
+                                    env=dict(os.environ, ROS_DOMAIN_ID=str(domain))))
     for optimizer, output, log in runs:
         assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
         result = result_of(output)
         assert_same_result(result, reference)
         assert result['worker_replacements'] == 0, log.read_text()
-
-
-def test_two_runs_on_one_domain_in_two_namespaces_do_not_disturb_each_other(
-        processes, tmp_path, reference):
-    runs = [start_optimizer(processes, tmp_path, name, *SMALL, *OVER_ROS, 'record:=none',
-                            namespace=f'/{name}') for name in ('run_a', 'run_b')]
-    for optimizer, output, log in runs:
-        assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
-        result = result_of(output)
-        assert_same_result(result, reference)
-        assert result['worker_replacements'] == 0, log.read_text()
-    assert processes_of('/run_a') == processes_of('/run_b') == []
+    assert processes_of('/run_c') == []
