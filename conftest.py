@@ -120,12 +120,14 @@ ROS_FIXTURES = {'processes', 'module_processes', 'ros_context', 'spare_domains',
 @pytest.hookimpl(tryfirst=True)  # before `-m` selects by the marks
 def pytest_collection_modifyitems(config, items):
     """Mark `ros` every test that needs ROS processes or a DDS graph: the system tests of
-    tests/, those that take one of the fixtures that start or reach them (ROS_FIXTURES), and
-    those of modules marked `ros` themselves (`pytestmark`). `make test-fast` runs the rest."""
+    tests/ (but for modules marked `ros_free`), those that take one of the fixtures that start
+    or reach them (ROS_FIXTURES), and those of modules marked `ros` themselves (`pytestmark`).
+    `make test-fast` runs the rest."""
     system_tests = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'tests') + os.sep
     for item in items:
-        if (str(item.path).startswith(system_tests)
-                or ROS_FIXTURES & set(getattr(item, 'fixturenames', ()))):
+        system = (str(item.path).startswith(system_tests)
+                  and item.get_closest_marker('ros_free') is None)
+        if system or ROS_FIXTURES & set(getattr(item, 'fixturenames', ())):
             item.add_marker(pytest.mark.ros)
 
 

@@ -21,6 +21,9 @@ from cyl_arm_smc.laws import new_state
 from cyl_arm_smc.reference import paper_reference
 
 
+pytestmark = pytest.mark.ros_free  # the compiled law and plant, in this process
+
+
 TABLE2 = (2.1815, 0.0008, 2.2091, 0.0012, 1.6590, 0.0002, 52.0574, 47.3860, 49.9532)
 CONVENTIONAL = (20.0, 1.0) * 3 + (50.0,) * 3
 PRESETS = {
