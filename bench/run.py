@@ -133,11 +133,6 @@ def table(results):
             target = f'{sign}{row["target"]:g} ' + ('ok' if row.get('meets_target') else 'MISS')
         lines.append(f'{row["name"]:<66} {value:>26} {_fmt(b["median"]):>10} {ratio:>22} '
                      f'{target:>7} {row["repeats"]:>3}')
-        if 'speedup_2_over_1_thread' in row:
-            up = row['speedup_2_over_1_thread']
-            lines.append(f'{"  2 threads / 1 thread (same repeats)":<66} {"":>26} {"":>10} '
-                         f'{up["median"]:.3g} [{up["q25"]:.3g}..{up["q75"]:.3g}]'
-                         f'  cores used {row["cores_used"]["median"]:.2f}')
     baselines = {}
     for row in _rows(results):
         if 'baseline' in row:

@@ -32,6 +32,10 @@ CONVENTIONAL = (20.0, 1.0, 20.0, 1.0, 20.0, 1.0, 50.0, 50.0, 50.0)
 EPISODE_GAINS = {'paper': TABLE2, '1khz': CONVENTIONAL}
 POPULATION_SIZES = (1, 2, 5, 10, 20, 50, 100, 200)
 ISE_TOLERANCE = 1e-12
+# 2 threads are never slower than 1, and from this population on they come close to what two
+# CPU-bound processes at once get from the machine (figure 5's floor).
+LARGE_POPULATION = 50
+SPEEDUP_TARGET_LARGE = 1.6
 
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
 _INTS = ctypes.POINTER(ctypes.c_int64)
@@ -190,7 +194,11 @@ def throughput(c_loop, repeats, sizes=POPULATION_SIZES, threads=(1, 2), c_episod
                 'episodes/s', values[key], 'C scalar loop, 1 core', baseline[key],
                 better='higher', population=n, numba_threads=n_threads,
                 cores_used=stats.summary(cores[key])))
-            if n_threads == 2 and (1, n) in values:
-                rows[-1]['speedup_2_over_1_thread'] = stats.summary(
-                    [b / a for a, b in zip(values[1, n], values[key])])
+    if 1 in threads and 2 in threads:
+        for n in sizes:
+            rows.append(stats.figure(
+                f'twin throughput, paper, population {n}, 2 threads against 1', 'episodes/s',
+                values[2, n], '1 thread, same repeats', values[1, n], better='higher',
+                target=SPEEDUP_TARGET_LARGE if n >= LARGE_POPULATION else 1.0,
+                population=n, numba_threads=2))
     return rows

@@ -5,10 +5,12 @@ It runs the compiled model (cyl_arm_sim.integrator.advance) and controller
 so its metrics equal those of the same episode over ROS (SPEC 6.4). The scenario's actuation
 delay and actuator saturation (SPEC 4.1) are applied here exactly as the `sim` node applies them
 in lockstep. Each individual (or each (individual, plant) pair of a plant set) is an independent
-episode; they are spread over the cores with numba's prange.
+episode; they are spread over up to numba.get_num_threads() threads (`_spread`).
 """
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+import itertools
 
 import numba
 from numba.np.unsafe.ndarray import to_fixed_tuple
@@ -88,39 +90,64 @@ def _episode(genes, settings, desired, nominal, plant, disturbances, x0, period_
     return dt * squared_error, variation / (steps * dt), RUNNING, steps
 
 
-@numba.njit(cache=True, nogil=True, error_model='numpy', parallel=True)
-def _population(genes, settings, desired, nominal, plant, disturbances, x0, period_ns,
-                substeps, steps, delay, limit, ise, status, last_step):
+@jit
+def _population(first, last, genes, settings, desired, nominal, plant, disturbances, x0,
+                period_ns, substeps, steps, delay, limit, ise, status, last_step):
+    """Episodes first..last-1 of the population, each gain set on the spec's plant."""
     no_traces = np.zeros((0, 5, 3))
-    for n in numba.prange(genes.shape[0]):
+    for n in range(first, last):
         ise[n], _, status[n], last_step[n] = _episode(
             genes[n], settings, desired, nominal, plant, disturbances, x0, period_ns,
             substeps, steps, delay, limit, no_traces)
 
 
-@numba.njit(cache=True, nogil=True, error_model='numpy', parallel=True)
-def _plant_set(genes, settings, desired, nominal, plants, disturbances, x0, period_ns,
-               substeps, steps, delay, limit, ise, chattering, status):
-    """Every (individual, plant) pair as one independent episode, spread over the cores;
-    settings has one row per individual (its own boundary layer)."""
+@jit
+def _plant_set(first, last, genes, settings, desired, nominal, plants, disturbances, x0,
+               period_ns, substeps, steps, delay, limit, ise, chattering, status):
+    """(individual, plant) pairs first..last-1 (pair = individual · P + plant), each an
+    independent episode; settings has one row per individual (its own boundary layer)."""
     no_traces = np.zeros((0, 5, 3))
     n_plants = plants.shape[0]
-    for pair in numba.prange(genes.shape[0] * n_plants):
+    for pair in range(first, last):
         n, j = pair // n_plants, pair % n_plants
         ise[n, j], chattering[n, j], status[n, j], _ = _episode(
             genes[n], settings[n], desired, nominal, plants[j], disturbances, x0,
             period_ns, substeps, steps, delay, limit, no_traces)
 
 
-def _one_episode_chunks(parallel_function, *args):
-    """Run a prange kernel with chunks of one episode: a thread that is done takes the next,
-    so that episodes of unequal length (early divergence) leave no thread idle at the end.
-    (Set from Python: set inside the kernel, it would keep numba from caching it.)"""
-    previous = numba.set_parallel_chunksize(1)
-    try:
-        parallel_function(*args)
-    finally:
-        numba.set_parallel_chunksize(previous)
+_helpers = []  # one ThreadPoolExecutor, started at the first population that needs it
+
+
+def _helper_pool():
+    if not _helpers:
+        helpers = max(1, numba.config.NUMBA_NUM_THREADS - 1)
+        _helpers.append(ThreadPoolExecutor(max_workers=helpers, thread_name_prefix='twin'))
+    return _helpers[0]
+
+
+def _spread(kernel, count, *args):
+    """Run kernel(first, last, *args) over episodes 0..count-1 on up to numba.get_num_threads()
+    threads, never more threads than episodes. The calling thread works from the start and
+    the helper threads join it: each thread takes the next episode from a shared counter
+    when it is done with one (the kernels release the GIL), so a thread the machine does not
+    run for a while holds up one episode at most, and a helper that is not started yet costs
+    nothing. Each episode writes only its own entries of the result arrays."""
+    threads = min(numba.get_num_threads(), count)
+    if threads <= 1:
+        kernel(0, count, *args)
+        return
+    taken = itertools.count()  # next() on it is atomic: the GIL is held while it runs
+
+    def work():
+        n = next(taken)
+        while n < count:
+            kernel(n, n + 1, *args)
+            n = next(taken)
+
+    helpers = [_helper_pool().submit(work) for _ in range(threads - 1)]
+    work()
+    for helper in helpers:
+        helper.result()
 
 
 @dataclass
@@ -187,7 +214,7 @@ class Twin:
         genes = np.ascontiguousarray(population, dtype=float).reshape(-1, 9)
         n = genes.shape[0]
         ise, status, last_step = np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.int64)
-        _one_episode_chunks(_population, genes, *self._args(), ise, status, last_step)
+        _spread(_population, n, genes, *self._args(), ise, status, last_step)
         return ise, status, last_step
 
     def fitness(self, population):
@@ -216,10 +243,9 @@ class Twin:
         ise, chattering = np.zeros(shape), np.zeros(shape)
         status = np.zeros(shape, np.int64)
         s = self.scenario
-        _one_episode_chunks(_plant_set, genes, settings, self.desired, self.nominal,
-                            self.plant_arrays, self.disturbances, self.x0, s.period_ns,
-                            s.substeps, s.steps, self.delay, self.limit, ise, chattering,
-                            status)
+        _spread(_plant_set, n * len(self.plants), genes, settings, self.desired,
+                self.nominal, self.plant_arrays, self.disturbances, self.x0, s.period_ns,
+                s.substeps, s.steps, self.delay, self.limit, ise, chattering, status)
         return PlantSetResult(ise=ise, chattering=chattering, diverged=status != RUNNING,
                               status=status)
 

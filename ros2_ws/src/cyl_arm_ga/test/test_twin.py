@@ -1,6 +1,7 @@
 """The in-process twin (SPEC 6.4): the population fitness, one episode with its traces and
 metrics, divergence, determinism, and the benchmark figures of SPEC 4."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -86,6 +87,30 @@ def test_fitness_is_deterministic_and_per_individual(twins):
     a, b = twin.episode(genes[2]), twin.episode(genes[2])
     np.testing.assert_array_equal(a.traces, b.traces)
     assert a.metrics == b.metrics
+
+
+def test_populations_give_the_same_bits_on_one_thread_and_on_all():
+    """Each episode writes only its own results: one thread or several, early divergences
+    (Table 2 at 1 kHz) or not, the arrays are the same to the last bit."""
+    twin = Twin(get_scenario('1khz'), plants=plant_set(2, 3))
+    genes = np.vstack([population(5, seed=3), [TABLE2] * 2])
+    phi = np.linspace(0.0, 0.1, len(genes))
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip('numba has one thread on this machine')
+    previous = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = twin.population(genes), twin.plant_set_objectives(genes, boundary_layers=phi)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        every = twin.population(genes), twin.plant_set_objectives(genes, boundary_layers=phi)
+    finally:
+        numba.set_num_threads(previous)
+    arrays = [(a, b) for a, b in zip(one[0], every[0])]
+    arrays += [(getattr(one[1], name), getattr(every[1], name))
+               for name in ('ise', 'chattering', 'status')]
+    for a, b in arrays:
+        assert a.tobytes() == b.tobytes()
+    assert one[0][1][-1] != RUNNING  # Table 2 diverged early, the others ran to the end
 
 
 def test_scaled_gains_have_the_same_fitness(twins):
