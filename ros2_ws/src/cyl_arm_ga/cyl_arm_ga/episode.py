@@ -83,13 +83,21 @@ class EpisodeSpec:
 
 @dataclass
 class Episode:
-    """One episode's result, from the twin, over ROS or read back from a bag.
+    """One episode's result: the one type of the twin, of an episode over ROS and of one read
+    back from a bag.
 
     `metrics` are SPEC 3's over the samples before a divergence; `steps` is the number of
-    control samples analysed (K when the episode ran to its end). The twin fills `traces`
-    (steps, 5, 3) = per step [applied τ, s, e, q_d, q]; an episode over ROS fills `states`
-    (the sim's sim/episode_states rows: stamp ns, q, q̇, τ), `start_time_ns` (wall clock,
-    when its reset was sent) and `wall_time_s`."""
+    control samples analysed (K when the episode ran to its end). The trajectory, in one
+    layout: `t` (K,) the sample times t_k, `q` (K, 3) the positions at t_k, `tau` (K, 3) the
+    τ applied over period k; `signals` the controller's signals where known, each name
+    ('reference' q_d, 'error' e, 'surface' s) to (times (m,), values (m, 3)): the twin gives
+    all three at the t_k, a bag the smc's diagnostics it recorded, an episode over ROS none.
+    `genes` is the gain set that ran, `scenario` the scenario it ran in. An episode over ROS
+    has `start_time_ns` (wall clock, when its reset was sent) and `wall_time_s`; one read
+    back from a bag has its `marker` (the /compare/episode message), `controller` (the
+    comparison's name for the gains), `problems` (what its recording lacks) and
+    `live_difference` (the largest relative difference of its metrics to those the live
+    episode reported)."""
 
     metrics: dict
     diverged: bool
@@ -97,10 +105,17 @@ class Episode:
     diverged_at: float | None
     steps: int
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    traces: np.ndarray | None = None
-    states: np.ndarray | None = None
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    tau: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    signals: dict = field(default_factory=dict)
+    genes: tuple = ()
     start_time_ns: int | None = None
     wall_time_s: float | None = None
+    marker: dict = field(default_factory=dict)
+    scenario: Scenario | None = None
+    controller: str = ''
+    problems: list = field(default_factory=list)
+    live_difference: float = 0.0
 
     @property
     def fitness(self):
@@ -116,12 +131,13 @@ def stamp_ns(raw):
 
 
 def analysed(scenario, t, e, tau, diverged=False, reason='', diverged_at=None, **recorded):
-    """The Episode of samples t (K,), e (K, 3) and applied τ (K, 3) in `scenario`."""
+    """The Episode of samples t (K,), e (K, 3) and applied τ (K, 3) in `scenario`; `recorded`
+    the rest of its fields (q, signals, genes, ...)."""
     metrics = episode_metrics(t, e, tau, scenario.dt, scenario.duration,
                               scenario.error_window_start)
     return Episode(metrics=metrics, diverged=bool(diverged), reason=reason,
-                   diverged_at=diverged_at if diverged else None, steps=len(t), t=t,
-                   **recorded)
+                   diverged_at=diverged_at if diverged else None, steps=len(t), t=t, tau=tau,
+                   scenario=scenario, **recorded)
 
 
 def states_problem(spec, stamps_ns, diverged):
@@ -146,6 +162,8 @@ def episode_from_states(spec, stamps_ns, positions, efforts, diverged=False, rea
     there). The stream must pass `states_problem`."""
     steps = len(stamps_ns) - 1 if diverged else spec.scenario.steps
     t = np.asarray(stamps_ns[:steps], dtype=np.int64) / 1e9
-    e = reference_samples(t, spec.reference_table()) - np.asarray(positions)[:steps]
+    q = np.asarray(positions)[:steps]
+    e = reference_samples(t, spec.reference_table()) - q
     tau = np.asarray(efforts)[1:steps + 1]
-    return analysed(spec.scenario, t, e, tau, diverged, reason, diverged_at, **recorded)
+    recorded.setdefault('genes', spec.controller.genes)
+    return analysed(spec.scenario, t, e, tau, diverged, reason, diverged_at, q=q, **recorded)

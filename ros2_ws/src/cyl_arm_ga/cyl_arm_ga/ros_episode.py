@@ -340,14 +340,14 @@ class RosEpisodeRunner:
             raise self._error
         status = self._statuses.get(self._episode, {})
         diverged = status.get(STATUS_KEY) == DIVERGED
-        stamps, positions, efforts, rows = decode_states(self._states[1])
+        stamps, positions, efforts, _ = decode_states(self._states[1])
         problem = states_problem(self.spec, stamps, diverged)
         if problem:
             raise WorkerFailure(f'{self.namespace}: {problem}')
         return episode_from_states(
             self.spec, stamps, positions, efforts, diverged, status.get(REASON_KEY, ''),
-            float(status.get(TIME_KEY, 'nan')), states=rows,
-            start_time_ns=self._reset_sent_ns, wall_time_s=time.perf_counter() - self._started)
+            float(status.get(TIME_KEY, 'nan')), start_time_ns=self._reset_sent_ns,
+            wall_time_s=time.perf_counter() - self._started)
 
     def _step(self):
         return self._statuses.get(self._episode, {}).get(STEP_KEY, 0)

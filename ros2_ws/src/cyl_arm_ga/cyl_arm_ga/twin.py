@@ -250,9 +250,9 @@ class Twin:
                               status=status)
 
     def episode(self, genes, plant=None):
-        """One episode with traces and the full metrics of SPEC 3, on the scenario's plant
-        or on `plant` (PlantParams, or an index into the twin's plants)."""
-        ControllerConfig(genes=tuple(genes))  # refuse invalid gains with the reason
+        """One Episode with its trajectory, its signals and the full metrics of SPEC 3, on the
+        scenario's plant or on `plant` (PlantParams, or an index into the twin's plants)."""
+        genes = ControllerConfig(genes=tuple(genes)).genes  # refuses invalid gains, saying why
         if isinstance(plant, (int, np.integer)):
             plant = self.plants[plant]
         scenario = self.scenario
@@ -263,10 +263,11 @@ class Twin:
         diverged = status != RUNNING
         samples = last if diverged else scenario.steps
         t = np.arange(samples) * scenario.period_ns / 1e9
-        traces = traces[:samples]
-        return analysed(scenario, t, traces[:, 2], traces[:, 0], diverged,
-                        STATUS_REASONS[status], step_time(last, scenario.period_ns),
-                        traces=traces)
+        tau, surface, error, desired, q = (traces[:samples, row] for row in range(5))
+        return analysed(scenario, t, error, tau, diverged, STATUS_REASONS[status],
+                        step_time(last, scenario.period_ns), q=q, genes=genes,
+                        signals={'reference': (t, desired), 'error': (t, error),
+                                 'surface': (t, surface)})
 
 
 def twin_episode(spec):

@@ -106,5 +106,5 @@ def test_the_twin_follows_the_specs_reference():
                                        reference=reference))
     q0 = scenario.initial_state[:3]
     expected = [0.5 * math.sin(0.3) + 0.2 - q0[0], 0.0 - q0[1], 1.0 - q0[2]]
-    assert episode.traces[0, 2].tolist() == pytest.approx(expected, rel=1e-12)
-    assert episode.traces[-1, 3, 1] == 0.4  # after the step (t = 0.299 s)
+    assert episode.signals['error'][1][0].tolist() == pytest.approx(expected, rel=1e-12)
+    assert episode.signals['reference'][1][-1, 1] == 0.4  # after the step (t = 0.299 s)

@@ -113,7 +113,8 @@ def test_a_torque_limit_and_another_reference_run_over_ros_as_on_the_twin(pool):
     assert twin.metrics['tau_peak_per_joint'] == list(TORQUE_LIMIT)
     # q_d is the other reference: e_0 = q_d(0) − q_0
     q_d0 = [joint.amplitude * math.sin(joint.phase) + joint.offset for joint in OTHER_REFERENCE]
-    assert twin.traces[0, 2].tolist() == pytest.approx([q - 0.01 for q in q_d0], rel=1e-12)
+    e_0 = twin.signals['error'][1][0]
+    assert e_0.tolist() == pytest.approx([q - 0.01 for q in q_d0], rel=1e-12)
     unlimited = twin_episode(deploy_spec(load_preset('conventional_smc'),
                                          reference=OTHER_REFERENCE))
     assert all(peak > limit for peak, limit in zip(unlimited.metrics['tau_peak_per_joint'],

@@ -83,7 +83,7 @@ def final_state_of(twin_episode, scenario):
                               substeps=scenario.substeps, steps=scenario.steps,
                               initial_state=scenario.initial_state,
                               disturbances=scenario.disturbance_array()))
-    for tau in twin_episode.traces[:, 0]:
+    for tau in twin_episode.tau:
         sim.step(tau)
     return sim
 
@@ -129,7 +129,7 @@ def test_the_sim_then_a_late_smc_then_the_ros_episode_runner(
         core = final_state_of(twin, scenario)
         assert core.stamp_ns == stamp_ns(final)
         assert_bitwise_equal([*final.position, *final.velocity], core.x)
-        assert_bitwise_equal(final.effort, twin.traces[K - 1, 0])
+        assert_bitwise_equal(final.effort, twin.tau[K - 1])
 
         runner = RosEpisodeRunner(node, namespace, scenario)
         assert spin_until(runner.services_ready, START_TIMEOUT)
@@ -179,11 +179,10 @@ def test_on_the_paper_model_the_ros_episode_meets_the_singularity_where_the_twin
         executor.shutdown()
         node.destroy_node()
     assert episode.diverged and episode.reason == 'singular_inertia'
+    # steps: the states before the one the failing period started from, which came last
     assert episode.diverged_at == twin.diverged_at and episode.steps == twin.steps
-    states = episode.states  # rows: stamp, q, q̇, τ (sim/episode_states)
-    assert len(states) == twin.steps + 1  # the state the failing period started from is last
-    assert_bitwise_equal(states[:-1, 1:4], twin.traces[:, 4])
-    assert_bitwise_equal(states[1:, 7:10], twin.traces[:, 0])
+    assert_bitwise_equal(episode.q, twin.q)
+    assert_bitwise_equal(episode.tau, twin.tau)
 
 
 
@@ -289,9 +288,8 @@ def test_a_composed_worker_runs_the_twin_s_episodes_and_ends_on_sigint(
             twin = Twin(scenario, law=config.law, phi_s=config.phi_s,
                         phi_r=config.phi_r).episode(config.genes)
             assert episode.steps == twin.steps == scenario.steps
-            # the positions of every state (sim/episode_states: stamp, q, q̇, τ) are the twin's
-            assert_bitwise_equal(np.asarray(episode.states)[:twin.steps, 1:4],
-                                 twin.traces[:, 4])
+            # the positions of every state (from sim/episode_states) are the twin's
+            assert_bitwise_equal(episode.q, twin.q)
             for name, value in twin.metrics.items():
                 assert episode.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-300), \
                     (preset, name)

@@ -1,4 +1,4 @@
-"""The in-process twin (SPEC 6.4): the population fitness, one episode with its traces and
+"""The in-process twin (SPEC 6.4): the population fitness, one episode with its trajectory and
 metrics, divergence, determinism, and the benchmark figures of SPEC 4."""
 
 import numba
@@ -85,7 +85,11 @@ def test_fitness_is_deterministic_and_per_individual(twins):
     np.testing.assert_array_equal(twin.fitness(genes[order]), first[order])
     np.testing.assert_array_equal(twin.fitness(genes[3]), first[3:4])
     a, b = twin.episode(genes[2]), twin.episode(genes[2])
-    np.testing.assert_array_equal(a.traces, b.traces)
+    for name in ('t', 'q', 'tau'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    for name, (t, values) in a.signals.items():
+        np.testing.assert_array_equal(t, b.signals[name][0])
+        np.testing.assert_array_equal(values, b.signals[name][1])
     assert a.metrics == b.metrics
 
 
@@ -124,16 +128,21 @@ def test_scaled_gains_have_the_same_fitness(twins):
     assert fitness[0] == fitness[1]
 
 
-def test_episode_traces_and_metrics(twins):
+def test_episode_trajectory_signals_and_metrics(twins):
     twin = twins('paper')
     episode = twin.episode(CONVENTIONAL)
     scenario = twin.scenario
     assert not episode.diverged and episode.reason == '' and episode.diverged_at is None
     assert episode.steps == scenario.steps == 20_000
-    assert episode.traces.shape == (20_000, 5, 3)
+    assert episode.q.shape == episode.tau.shape == (20_000, 3)
+    assert episode.genes == tuple(CONVENTIONAL)
     # t_k = k·Δ from integer nanoseconds, as a JointState stamp carries it
     np.testing.assert_array_equal(episode.t, [step_time(k, 100_000) for k in range(20_000)])
-    tau, s, e, q_d, q = (episode.traces[:, row] for row in range(5))
+    tau, q = episode.tau, episode.q
+    (t_d, q_d), (t_e, e) = episode.signals['reference'], episode.signals['error']
+    np.testing.assert_array_equal(t_d, episode.t)
+    np.testing.assert_array_equal(t_e, episode.t)
+    s = episode.signals['surface'][1]
     np.testing.assert_array_equal(e, q_d - q)
     np.testing.assert_array_equal(q[0], [0.01, 0.01, 0.01])
     assert episode.metrics['ise'] == pytest.approx(1e-4 * np.sum(e ** 2), rel=1e-12)
@@ -159,8 +168,8 @@ def test_twin_is_the_nodes_loop(twins):
         assert advance(x, out[0], t, scenario.dt, scenario.substeps, twin.plant,
                        twin.disturbances, 1.0) == RUNNING
     episode = twin.episode(genes)
-    np.testing.assert_array_equal(episode.traces[:, 0], taus)
-    np.testing.assert_array_equal(episode.traces[:, 4], positions)
+    np.testing.assert_array_equal(episode.tau, taus)
+    np.testing.assert_array_equal(episode.q, positions)
 
 
 def test_invalid_gains_are_refused_by_episode(twins):
@@ -179,8 +188,9 @@ def test_conventional_smc_peak_error_under_the_pulse(twins):
     assert 0.4 <= e_max <= 0.7, e_max
     assert e_max == episode.metrics['e_max_per_joint'][2]
     onset = int(0.5 / 1e-4)
-    assert np.abs(episode.traces[:onset, 2, 2]).max() > e_max  # the initial error, 0.99
-    assert np.abs(episode.traces[onset - 100:onset, 2, 2]).max() < 0.05  # tracking before
+    e_3 = episode.signals['error'][1][:, 2]
+    assert np.abs(e_3[:onset]).max() > e_max  # the initial error, 0.99
+    assert np.abs(e_3[onset - 100:onset]).max() < 0.05  # tracking before
     nominal = twins('paper').episode(CONVENTIONAL)
     assert nominal.metrics['e_max'] < 0.05  # the pulse, not the law, makes the peak
 
@@ -214,8 +224,8 @@ def test_deploy_episode_is_the_delayed_saturated_loop():
     for index in (0, 3):
         applied, errors = _deployed_loop(twin, CONVENTIONAL, plants[index])
         episode = twin.episode(CONVENTIONAL, plant=index)
-        np.testing.assert_array_equal(episode.traces[:, 0], applied)
-        np.testing.assert_array_equal(episode.traces[:, 2], errors)
+        np.testing.assert_array_equal(episode.tau, applied)
+        np.testing.assert_array_equal(episode.signals['error'][1], errors)
     assert np.all(applied[0] == 0.0)
     assert np.abs(applied[:, 0]).max() == 3000.0  # the pulse drives joint 1 into its limit
 

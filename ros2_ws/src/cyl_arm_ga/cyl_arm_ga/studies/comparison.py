@@ -209,7 +209,7 @@ def paper_model_study(scenarios, controllers):
             entry['controllers'][c.name] = {
                 'diverged': episode.diverged, 'reason': episode.reason,
                 'diverged_at': episode.diverged_at, 'steps': episode.steps,
-                'position': episode.traces[-1, 4] if episode.steps else paper.initial_state[:3]}
+                'position': episode.q[-1] if episode.steps else paper.initial_state[:3]}
         study['scenarios'][scenario.name] = entry
     return study
 

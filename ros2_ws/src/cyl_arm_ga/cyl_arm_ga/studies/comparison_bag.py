@@ -22,7 +22,6 @@ report redrawn from the bag has the same numbers to the last bit.
 
 from dataclasses import asdict
 from dataclasses import dataclass
-from dataclasses import field
 import json
 import math
 import os
@@ -30,6 +29,7 @@ import os
 import numpy as np
 
 from cyl_arm_bag import BagReader
+from cyl_arm_ga.episode import Episode
 from cyl_arm_ga.episode import episode_from_states
 from cyl_arm_ga.episode import EpisodeSpec
 from cyl_arm_ga.episode import PAPER_REFERENCE
@@ -81,43 +81,9 @@ def scenario_from_record(record):
 
 
 @dataclass
-class RecordedEpisode:
-    """One episode as the bag holds it."""
-
-    marker: dict
-    scenario: Scenario
-    metrics: dict                  # SPEC 3 metrics from the recorded states ({} if diverged)
-    t: np.ndarray                  # (n,) stamps of the recorded states, s
-    q: np.ndarray                  # (n, 3) positions
-    tau: np.ndarray                # (n − 1, 3): τ applied over period k (effort of state k+1)
-    signals: dict = field(default_factory=dict)  # reference / error / surface: (t, (m, 3))
-    problems: list = field(default_factory=list)
-    live_difference: float = 0.0   # largest relative difference to the live metrics
-
-    @property
-    def controller(self):
-        return self.marker['controller']
-
-    @property
-    def diverged(self):
-        return bool(self.marker['diverged'])
-
-    @property
-    def reason(self):
-        return self.marker.get('reason', '')
-
-    @property
-    def diverged_at(self):
-        return self.marker.get('diverged_at')
-
-    @property
-    def genes(self):
-        return list(self.marker['gains'].values())
-
-
-@dataclass
 class Comparison:
-    """Everything a report is drawn from."""
+    """Everything a report is drawn from; `episodes` are episode.Episode, each with its
+    marker, scenario and controller."""
 
     runs: list
     episodes: list
@@ -186,23 +152,30 @@ def marker_spec(marker, scenario):
 
 
 def episode_from_segment(marker, scenario, segment, signals=None):
-    """The episode of `marker` from its recorded joint_states segment."""
+    """The Episode of `marker` from its recorded joint_states segment: its divergence as the
+    marker reports it, its metrics from the states (none for a diverged episode, whose row
+    shows its divergence, or for an incomplete recording)."""
     stamps, (positions, efforts) = _decode(segment, ('position', 'effort'))
     spec = marker_spec(marker, scenario)
-    problem = states_problem(spec, stamps, marker['diverged'])
-    metrics = {}  # a diverged episode's row shows its divergence, not its metrics
-    if not problem and not marker['diverged']:
-        # As the live episode (RosEpisodeRunner.result): the one analysis of a stream.
-        metrics = episode_from_states(spec, stamps, positions, efforts,
-                                      marker['diverged']).metrics
-    episode = RecordedEpisode(marker=marker, scenario=scenario, metrics=metrics,
-                              t=stamps / 1e9, q=positions, tau=efforts[1:],
-                              signals=signals or {},
-                              problems=[f'recorded {problem}'] if problem else [])
+    diverged = bool(marker['diverged'])
+    problem = states_problem(spec, stamps, diverged)
+    recorded = {'marker': marker, 'controller': marker['controller'],
+                'genes': tuple(marker['gains'].values()), 'signals': signals or {}}
+    if problem:
+        return Episode(metrics={}, diverged=diverged, reason=marker.get('reason', ''),
+                       diverged_at=marker.get('diverged_at'), steps=max(len(stamps) - 1, 0),
+                       t=stamps[:-1] / 1e9, q=positions[:-1], tau=efforts[1:],
+                       scenario=scenario, problems=[f'recorded {problem}'], **recorded)
+    # As the live episode (RosEpisodeRunner.result): the one analysis of a stream.
+    episode = episode_from_states(spec, stamps, positions, efforts, diverged,
+                                  marker.get('reason', ''), marker.get('diverged_at'),
+                                  **recorded)
     live = marker.get('metrics') or {}
-    if metrics and live:
-        episode.live_difference = max(relative_difference(metrics[m], live[m])
-                                      for m in METRICS if live.get(m) is not None)
+    if diverged:
+        episode.metrics = {}
+    elif live:
+        episode.live_difference = max(relative_difference(episode.metrics[m], live[m])
+                                       for m in METRICS if live.get(m) is not None)
     return episode
 
 

@@ -3,7 +3,7 @@
 Per scenario: joint trajectories against the reference (the paper's Fig. 4; Fig. 6 with the
 disturbance), tracking errors (Figs. 5, 7), the applied torques and the sliding variables;
 then the GA convergence, the robustness box plots and the chattering trade-off. Every figure
-is a function of data (comparison_bag.RecordedEpisode, dicts) returning the file it wrote.
+is a function of data (episode.Episode, dicts) returning the file it wrote.
 Figures are matplotlib `Figure` objects saved through the Agg canvas, never pyplot: no
 display, no global figure state. A controller has one colour in every figure
 (cyl_arm_ga.colours). Signals that chatter (a sign law switches every period) would paint a
@@ -174,7 +174,7 @@ def torques(episodes, scenario, path):
     return _joint_figure(
         [e for e in episodes if _ok(e)], scenario, 'Applied torques/forces τ (symlog scale)',
         [f'τ({j}) [{u}]' for j, u in zip(JOINTS, TORQUE_UNITS)],
-        lambda e, i: (e.t[:-1], e.tau[:, i]), path, yscale='symlog',
+        lambda e, i: (e.t, e.tau[:, i]), path, yscale='symlog',
         zoom=zoom_window(scenario))
 
 
