@@ -10,7 +10,9 @@ episode; they are spread over up to numba.get_num_threads() threads (`_spread`).
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+import functools
 import itertools
+import threading
 
 import numba
 from numba.np.unsafe.ndarray import to_fixed_tuple
@@ -115,14 +117,11 @@ def _plant_set(first, last, genes, settings, desired, nominal, plants, disturban
             period_ns, substeps, steps, delay, limit, no_traces)
 
 
-_helpers = []  # one ThreadPoolExecutor, started at the first population that needs it
-
-
+@functools.cache
 def _helper_pool():
-    if not _helpers:
-        helpers = max(1, numba.config.NUMBA_NUM_THREADS - 1)
-        _helpers.append(ThreadPoolExecutor(max_workers=helpers, thread_name_prefix='twin'))
-    return _helpers[0]
+    """The helper threads, started by the first population that needs them."""
+    return ThreadPoolExecutor(max_workers=max(1, numba.config.NUMBA_NUM_THREADS - 1),
+                              thread_name_prefix='twin')
 
 
 def _spread(kernel, count, *args):
@@ -130,24 +129,35 @@ def _spread(kernel, count, *args):
     threads, never more threads than episodes. The calling thread works from the start and
     the helper threads join it: each thread takes the next episode from a shared counter
     when it is done with one (the kernels release the GIL), so a thread the machine does not
-    run for a while holds up one episode at most, and a helper that is not started yet costs
-    nothing. Each episode writes only its own entries of the result arrays."""
+    run for a while holds up one episode at most, and the caller returns when the episodes
+    are done, not waiting for a helper that never got to start one. Each episode writes only
+    its own entries of the result arrays."""
     threads = min(numba.get_num_threads(), count)
     if threads <= 1:
         kernel(0, count, *args)
         return
-    taken = itertools.count()  # next() on it is atomic: the GIL is held while it runs
+    # next() on an itertools.count is atomic: the GIL is held while it runs
+    taken, finished, all_done, errors = itertools.count(), itertools.count(1), \
+        threading.Event(), []
 
     def work():
-        n = next(taken)
-        while n < count:
-            kernel(n, n + 1, *args)
+        try:
             n = next(taken)
+            while n < count:
+                kernel(n, n + 1, *args)
+                if next(finished) == count:
+                    all_done.set()
+                n = next(taken)
+        except BaseException as error:  # for the caller to raise
+            errors.append(error)
+            all_done.set()
 
-    helpers = [_helper_pool().submit(work) for _ in range(threads - 1)]
+    for _ in range(threads - 1):
+        _helper_pool().submit(work)
     work()
-    for helper in helpers:
-        helper.result()
+    all_done.wait()
+    if errors:
+        raise errors[0]
 
 
 @dataclass
