@@ -17,8 +17,8 @@ import numpy as np
 from scipy.optimize import differential_evolution
 import stats
 
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.ga import minimize
-from cyl_arm_ga.twin import Twin
 from cyl_arm_sim.scenarios import get_scenario
 
 

@@ -21,7 +21,7 @@ import time
 
 import stats
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_ros2.api import daemon
 
 

@@ -23,8 +23,8 @@ import numpy as np
 import stats
 
 from cyl_arm_ga.ga.ranking import hypervolume_2d
-from cyl_arm_ga.pareto import ParetoSettings
-from cyl_arm_ga.pareto import ParetoTuning
+from cyl_arm_ga.tuning.deployment import ParetoSettings
+from cyl_arm_ga.tuning.deployment import ParetoTuning
 
 
 HERE = os.path.dirname(os.path.abspath(__file__))

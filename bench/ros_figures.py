@@ -1,7 +1,7 @@
 """Figure 3: the cost of one lockstep control step over ROS against a plain ping-pong.
 
-The lockstep step is measured as the optimizer runs it (cyl_arm_ga.ros_evaluation): a worker
-(`sim` + `smc` child processes, cyl_arm_ga.workers.Worker) and, in this process, a
+The lockstep step is measured as the optimizer runs it (cyl_arm_ga.workers.pool): a worker
+(`sim` + `smc` child processes, cyl_arm_ga.workers.processes.Worker) and, in this process, a
 RosEpisodeRunner spun by a SingleThreadedExecutor that sets the gains, resets the sim and
 takes the episode's states (sim/episode_states). Per step = the episode's wall time / its K
 steps (gains and reset included).
@@ -25,9 +25,9 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 import stats
 
-from cyl_arm_ga.ros_episode import RosEpisodeRunner
-from cyl_arm_ga.twin import Twin
-from cyl_arm_ga.workers import Worker
+from cyl_arm_ga.episodes.twin import Twin
+from cyl_arm_ga.workers.episode_runner import RosEpisodeRunner
+from cyl_arm_ga.workers.processes import Worker
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
 
@@ -78,7 +78,7 @@ class PingPong:
 
 
 class Lockstep:
-    """A spawned worker and a RosEpisodeRunner, as ros_evaluation drives them."""
+    """A spawned worker and a RosEpisodeRunner, as cyl_arm_ga.workers.pool drives them."""
 
     def __init__(self, namespace, scenario_name, genes=CONVENTIONAL, node_executor='single',
                  start_timeout=90.0):
@@ -160,7 +160,7 @@ def measure(repeats, scenario='1khz', node_executors=('single',), warmup=2):
     fastest = {wire: [min(pair) for pair in zip(*(ping[ex, w] for ex, w in PING_PONGS
                                                     if w == wire))]
                for wire in ('objects', 'raw')}
-    driver = 'RosEpisodeRunner on a SingleThreadedExecutor (as ros_evaluation)'
+    driver = 'RosEpisodeRunner on a SingleThreadedExecutor (as cyl_arm_ga.workers.pool)'
     rows = []
     for ex in sessions:
         name = f'ROS lockstep step ({scenario}, nodes: {ex} executor)'

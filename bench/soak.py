@@ -33,7 +33,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 
 
 NAMESPACE = '/soak'

@@ -18,7 +18,7 @@ import tempfile
 
 import stats
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 
 
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -19,7 +19,7 @@ import numba
 import numpy as np
 import stats
 
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.scenarios import get_scenario
 

@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_model.dynamics import MODELS
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import load_scenarios

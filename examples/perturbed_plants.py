@@ -16,9 +16,9 @@ import sys
 
 import numpy as np
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.pareto import ACCEPTANCE_SEED
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.twin import Twin
+from cyl_arm_ga.tuning.deployment import ACCEPTANCE_SEED
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset

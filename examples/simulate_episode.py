@@ -14,8 +14,8 @@ the episode diverged.
 
 import sys
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.twin import twin_episode
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.twin import twin_episode
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset
 

@@ -29,7 +29,7 @@ NODES = {
     'smc': ('cyl_arm_smc.smc_node', 'SmcNode'),
     'smc_managed': ('cyl_arm_smc.managed_smc_node', 'ManagedSmcNode'),
     'arm_view': ('cyl_arm_sim.arm_view_node', 'ArmViewNode'),
-    'optimizer': ('cyl_arm_ga.optimizer_node', 'OptimizerNode'),
+    'optimizer': ('cyl_arm_ga.commands.optimizer_node', 'OptimizerNode'),
 }
 # Declared by rclpy itself on every node, not by the project.
 RCLPY_PARAMETERS = {'use_sim_time', 'start_type_description_service'}

@@ -19,8 +19,8 @@ import cyl_arm_smc
 
 CORES = ('cyl_arm_model.dynamics', 'cyl_arm_interface.wire', 'cyl_arm_interface.parameters',
          'cyl_arm_sim.integrator', 'cyl_arm_sim.scenarios', 'cyl_arm_smc.reference',
-         'cyl_arm_smc.laws', 'cyl_arm_ga.metrics', 'cyl_arm_ga.twin', 'cyl_arm_ga.episode',
-         'cyl_arm_ga.problems')
+         'cyl_arm_smc.laws', 'cyl_arm_ga.episodes.metrics', 'cyl_arm_ga.episodes.twin',
+         'cyl_arm_ga.episodes.episode', 'cyl_arm_ga.tuning.problems')
 
 # Imports every core, optionally runs a short episode through them (numba compiles or loads
 # from its cache lazily, so the call paths are exercised too), then lists the forbidden
@@ -31,7 +31,7 @@ for name in {cores!r}:
     importlib.import_module(name)
 """
 EPISODE = """
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.scenarios import Scenario, get_scenario
 get_scenario('paper')
 twin = Twin(Scenario(name='short', control_period=1e-3, substeps=1, duration=0.01))

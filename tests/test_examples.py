@@ -10,11 +10,11 @@ import sys
 import numpy as np
 import pytest
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.pareto import plant_set_metrics
-from cyl_arm_ga.pareto import PlantSetProblem
-from cyl_arm_ga.twin import twin_episode
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.twin import twin_episode
+from cyl_arm_ga.tuning.deployment import plant_set_metrics
+from cyl_arm_ga.tuning.deployment import PlantSetProblem
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.presets import load_preset

@@ -19,7 +19,7 @@ import time
 
 import pytest
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 
 
 SUBNET = '10.213.7'  # /24, private, created only inside the test's namespaces

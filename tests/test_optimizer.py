@@ -14,8 +14,8 @@ import time
 import pytest
 from rosbags.rosbag2 import Reader
 
-from cyl_arm_ga.ros_episode import RosEpisodeRunner
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.episode_runner import RosEpisodeRunner
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import GENE_NAMES
 

@@ -11,8 +11,8 @@ import time
 
 import pytest
 
-from cyl_arm_ga.pareto import PARETO_GENE_NAMES
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.tuning.deployment import PARETO_GENE_NAMES
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.presets import parameters_from_file
 

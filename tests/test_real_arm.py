@@ -36,9 +36,9 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_ga.realtime_check import analyse
-from cyl_arm_ga.realtime_check import twin_prediction
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.commands.realtime_check import analyse
+from cyl_arm_ga.commands.realtime_check import twin_prediction
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_interface.topics import ARM_MARKERS
 from cyl_arm_interface.topics import is_stop_label
 from cyl_arm_interface.topics import JOINT_STATES

@@ -25,7 +25,7 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 
 
 SMALL = ('scenario:=1khz_quick', 'population_size:=6', 'max_generations:=3', 'seed:=7',
@@ -404,8 +404,8 @@ CHEAP = {'scenario': '1khz_quick', 'population_size': '4', 'max_generations': '0
 def refusal_of(bad, output_dir):
     """The SettingsError the optimizer node gives for `-p bad` (and CHEAP), parsed from the
     command line as the executable's are; None if it takes the settings."""
-    from cyl_arm_ga.optimizer_node import OptimizerNode
-    from cyl_arm_ga.optimizer_node import SettingsError
+    from cyl_arm_ga.commands.optimizer_node import OptimizerNode
+    from cyl_arm_ga.commands.optimizer_node import SettingsError
     name = bad.split(':=')[0]
     arguments = ['--ros-args', '-p', f'output_dir:={output_dir}', '-p', bad]
     for key, value in CHEAP.items():
@@ -510,7 +510,7 @@ def test_evaluate_refuses_bad_arguments_with_exit_2_and_a_reason(processes, tmp_
     }
     # Each refusal from evaluate's main, in this process; the first two (one refused by the
     # parser, one by main's own checks) also from the executable, at once.
-    from cyl_arm_ga.evaluate import main
+    from cyl_arm_ga.commands.evaluate import main
     wrong = []
     for reason, arguments in cases.items():
         with pytest.raises(SystemExit) as exited:

@@ -15,7 +15,7 @@ import time
 import pytest
 import yaml
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_ros2.api import daemon
 
 

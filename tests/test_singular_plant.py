@@ -13,7 +13,7 @@ import os
 import re
 import subprocess
 
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 
 
 RUN_TIMEOUT = 300.0  # s: seconds alone, minutes on a loaded machine

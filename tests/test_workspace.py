@@ -105,12 +105,13 @@ STUDIES = 'cyl_arm_ga.studies'
 
 
 def studies_imports(root):
-    """The production modules of cyl_arm_ga outside studies/ that import cyl_arm_ga.studies:
-    the GA, the twin, the episodes and the optimizer stand below the studies."""
+    """The production modules of cyl_arm_ga outside studies/ and commands/ that import
+    cyl_arm_ga.studies: the GA, the episodes, the workers and the tuning stand below the
+    studies; the executables (commands/) stand above them."""
     package = os.path.join(root, 'ros2_ws', 'src', 'cyl_arm_ga', 'cyl_arm_ga')
     found = set()
     for base, dirs, files in os.walk(package):
-        dirs[:] = [d for d in dirs if d not in ('studies', '__pycache__')]
+        dirs[:] = [d for d in dirs if d not in ('studies', 'commands', '__pycache__')]
         for name in (f for f in files if f.endswith('.py')):
             path = os.path.join(base, name)
             with open(path, encoding='utf-8') as stream:
@@ -232,7 +233,7 @@ def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):
     importing another, the controller's code or tests the plant's, the interface or the model
     anything of the project), a downward import and a package's import of itself are not."""
     files = {
-        'ros2_ws/src/cyl_arm_sim/test/test_up.py': 'from cyl_arm_ga.twin import Twin\n',
+        'ros2_ws/src/cyl_arm_sim/test/test_up.py': 'from cyl_arm_ga.episodes.twin import Twin\n',
         'ros2_ws/src/cyl_arm_sim/cyl_arm_sim/side.py': 'import cyl_arm_bag\n',
         'ros2_ws/src/cyl_arm_bag/cyl_arm_bag/late.py': textwrap.dedent("""\
             import importlib
@@ -246,7 +247,7 @@ def test_the_layer_check_reports_upward_sideways_and_tool_imports(tmp_path):
         'ros2_ws/src/cyl_arm_sim/cyl_arm_sim/law.py': 'import cyl_arm_smc.laws\n',
         'ros2_ws/src/cyl_arm_interface/cyl_arm_interface/up.py': 'import cyl_arm_sim\n',
         'ros2_ws/src/cyl_arm_model/cyl_arm_model/side.py': 'import cyl_arm_interface\n',
-        'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/own.py': 'from cyl_arm_ga import metrics\n',
+        'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/own.py': 'from cyl_arm_ga.episodes import metrics\n',
         'tools/ros2cli/cyl_arm_ros2/command/x.py': 'from cyl_arm_bag import BagReader\n'
                                                    'from cyl_arm_ga.bag import BagWriter\n',
         'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/tool.py': 'import cyl_arm_ros2.cli\n',
@@ -315,21 +316,23 @@ def test_nothing_below_the_studies_imports_them():
 
 def test_the_studies_check_finds_both_import_forms(tmp_path):
     """Control experiment: `from cyl_arm_ga import studies` and `import cyl_arm_ga.studies.x`
-    outside studies/ are found; studies/ importing itself and the GA is not."""
+    outside studies/ and commands/ are found; studies/ importing itself and the GA is not,
+    nor an executable of commands/ importing the studies."""
     package = tmp_path / 'ros2_ws' / 'src' / 'cyl_arm_ga' / 'cyl_arm_ga'
     files = {
-        'optimizer_node.py': 'from cyl_arm_ga import studies\n',
+        'tuning/run.py': 'from cyl_arm_ga import studies\n',
         'ga/algorithm.py': 'def late():\n    import cyl_arm_ga.studies.report\n',
-        'twin.py': 'from cyl_arm_ga.metrics import METRICS\n',
-        'studies/compare.py': 'from cyl_arm_ga.studies.report import write_report\n'
-                              'from cyl_arm_ga.twin import Twin\n',
+        'episodes/twin.py': 'from cyl_arm_ga.episodes.metrics import METRICS\n',
+        'studies/comparison.py': 'from cyl_arm_ga.studies.report import write_report\n'
+                                 'from cyl_arm_ga.episodes.twin import Twin\n',
+        'commands/compare.py': 'from cyl_arm_ga.studies.report import write_report\n',
     }
     for relative, text in files.items():
         path = package / relative
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text)
     prefix = 'ros2_ws/src/cyl_arm_ga/cyl_arm_ga/'
-    assert studies_imports(str(tmp_path)) == {prefix + 'optimizer_node.py',
+    assert studies_imports(str(tmp_path)) == {prefix + 'tuning/run.py',
                                               prefix + 'ga/algorithm.py'}
 
 

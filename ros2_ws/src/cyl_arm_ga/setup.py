@@ -20,12 +20,12 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'optimizer = cyl_arm_ga.optimizer_node:main',
-            'evaluate = cyl_arm_ga.evaluate:main',
-            'compare = cyl_arm_ga.studies.compare:main',
-            'worker = cyl_arm_ga.worker:main',
-            'pair = cyl_arm_ga.pair:main',
-            'realtime_check = cyl_arm_ga.realtime_check:main',
+            'optimizer = cyl_arm_ga.commands.optimizer_node:main',
+            'evaluate = cyl_arm_ga.commands.evaluate:main',
+            'compare = cyl_arm_ga.commands.compare:main',
+            'worker = cyl_arm_ga.commands.worker:main',
+            'pair = cyl_arm_ga.commands.pair:main',
+            'realtime_check = cyl_arm_ga.commands.realtime_check:main',
         ],
     },
 )

@@ -3,13 +3,13 @@
     from cyl_arm_ga import tune, TuningSettings
     result = tune(TuningSettings(objective='pareto', verify='none'))
 
-`tune`, `Tuning`, `TuningResult` (cyl_arm_ga.tuning) and `TuningSettings`, `SettingsError`
-(cyl_arm_ga.settings) are imported when first used, so that importing one module of the
+`tune`, `Tuning`, `TuningResult` (cyl_arm_ga.tuning.tune) and `TuningSettings`, `SettingsError`
+(cyl_arm_ga.tuning.settings) are imported when first used, so that importing one module of the
 package (a node's) does not load the tuning stack; none of them imports rclpy.
 """
 
-_LIBRARY = {'tune': 'tuning', 'Tuning': 'tuning', 'TuningResult': 'tuning',
-            'TuningSettings': 'settings', 'SettingsError': 'settings'}
+_LIBRARY = {'tune': 'tuning.tune', 'Tuning': 'tuning.tune', 'TuningResult': 'tuning.tune',
+            'TuningSettings': 'tuning.settings', 'SettingsError': 'tuning.settings'}
 
 
 def __getattr__(name):

@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.episodes.metrics import METRICS
+from cyl_arm_ga.episodes.metrics import relative_difference
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.studies.comparison_bag import scenario_from_record
 from cyl_arm_ga.studies.comparison_bag import scenario_record
 from cyl_arm_ga.studies.twin_studies import ChatteringFitness
 from cyl_arm_ga.studies.twin_studies import perturbed_plants
 from cyl_arm_ga.studies.twin_studies import robustness_study
-from cyl_arm_ga.twin import Twin
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset
 

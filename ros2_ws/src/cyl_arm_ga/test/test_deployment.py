@@ -9,13 +9,13 @@ import subprocess
 import numpy as np
 import pytest
 
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.studies.deployment import CHOSEN
 from cyl_arm_ga.studies.deployment import deployment_study
 from cyl_arm_ga.studies.deployment import dominance
 from cyl_arm_ga.studies.deployment import front_from_run
 from cyl_arm_ga.studies.deployment import mean_of
-from cyl_arm_ga.twin import Twin
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig

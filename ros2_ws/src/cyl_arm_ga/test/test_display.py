@@ -5,11 +5,11 @@ the run directory's diverged.csv; the same for objective ise and objective paret
 import csv
 import re
 
-from cyl_arm_ga.divergences import diverged_cell
-from cyl_arm_ga.divergences import worst_reason
-from cyl_arm_ga.ise_search import run_on_twin
-from cyl_arm_ga.pareto_search import pareto_run
-from cyl_arm_ga.settings import TuningSettings
+from cyl_arm_ga.tuning.divergences import diverged_cell
+from cyl_arm_ga.tuning.divergences import worst_reason
+from cyl_arm_ga.tuning.ise_search import run_on_twin
+from cyl_arm_ga.tuning.pareto_search import pareto_run
+from cyl_arm_ga.tuning.settings import TuningSettings
 
 
 ROW = re.compile(r'^ +(\d+) +\d+ .*?(\d+)(?: (state bound|singular M))?$')

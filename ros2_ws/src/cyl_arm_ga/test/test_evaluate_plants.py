@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from cyl_arm_ga.evaluate import main
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.commands.evaluate import main
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset

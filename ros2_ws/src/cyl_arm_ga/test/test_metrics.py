@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.metrics import episode_metrics
-from cyl_arm_ga.metrics import fitness_of
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.metrics import episode_metrics
+from cyl_arm_ga.episodes.metrics import fitness_of
+from cyl_arm_ga.episodes.metrics import METRICS
+from cyl_arm_ga.episodes.metrics import relative_difference
 
 
 # Four samples at Δ = 0.5 s (T = 2 s); every value is exact in binary, so the expected figures

@@ -8,13 +8,13 @@ import math
 import pytest
 from rclpy.parameter import Parameter
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.ise_search import run_on_twin
-from cyl_arm_ga.optimizer_node import OptimizerNode
-from cyl_arm_ga.run_start import run_spec
-from cyl_arm_ga.settings import SettingsError
-from cyl_arm_ga.settings import TuningSettings
-from cyl_arm_ga.twin import twin_episode
+from cyl_arm_ga.commands.optimizer_node import OptimizerNode
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.twin import twin_episode
+from cyl_arm_ga.tuning.ise_search import run_on_twin
+from cyl_arm_ga.tuning.ise_start import run_spec
+from cyl_arm_ga.tuning.settings import SettingsError
+from cyl_arm_ga.tuning.settings import TuningSettings
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.presets import parameters_from_file

@@ -1,5 +1,5 @@
-"""Tuning for deployment (cyl_arm_ga.pareto): settings refused by name, the choice of the
-point, determinism, and what must be shown (SPEC 5.1): the default tuning's
+"""Tuning for deployment (cyl_arm_ga.tuning.deployment): settings refused by name, the
+choice of the point, determinism, and what must be shown (SPEC 5.1): the default tuning's
 chosen point dominates both presets on the 30 acceptance plants it never saw."""
 
 import math
@@ -9,11 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from cyl_arm_ga.pareto import choose
-from cyl_arm_ga.pareto import config_of
-from cyl_arm_ga.pareto import ParetoSettings
-from cyl_arm_ga.pareto import ParetoTuning
-from cyl_arm_ga.pareto import plant_set_metrics
+from cyl_arm_ga.tuning.deployment import choose
+from cyl_arm_ga.tuning.deployment import config_of
+from cyl_arm_ga.tuning.deployment import ParetoSettings
+from cyl_arm_ga.tuning.deployment import ParetoTuning
+from cyl_arm_ga.tuning.deployment import plant_set_metrics
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset
 
@@ -104,7 +104,7 @@ def test_the_chosen_config_carries_its_boundary_layer_and_the_scenarios_limits()
 
 def test_the_tuning_core_is_ros_free():
     """The deployment tuning imports without ROS: no rclpy, messages or plotting."""
-    program = ('import sys, cyl_arm_ga.pareto; print(sorted({m.split(".")[0] for m in '
+    program = ('import sys, cyl_arm_ga.tuning.deployment; print(sorted({m.split(".")[0] for m in '
                'sys.modules} & {"rclpy", "std_msgs", "sensor_msgs", "matplotlib"}))')
     out = subprocess.run([sys.executable, '-c', program], capture_output=True, text=True,
                          check=True)

@@ -1,4 +1,4 @@
-"""The GA's problems (cyl_arm_ga.problems) and the value they run (episode.EpisodeSpec): a
+"""The GA's problems (cyl_arm_ga.tuning.problems) and the value they run (episode.EpisodeSpec): a
 problem's fitness is the twin's, its episodes are each individual's, the chattering-weighted
 fitness wraps another problem, and a spec refuses what no episode can run."""
 
@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.problems import ChatteringWeightedProblem
-from cyl_arm_ga.problems import PlantSetProblem
-from cyl_arm_ga.problems import TwinProblem
-from cyl_arm_ga.twin import Twin
-from cyl_arm_ga.twin import twin_episode
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.twin import Twin
+from cyl_arm_ga.episodes.twin import twin_episode
+from cyl_arm_ga.tuning.problems import ChatteringWeightedProblem
+from cyl_arm_ga.tuning.problems import PlantSetProblem
+from cyl_arm_ga.tuning.problems import TwinProblem
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.presets import load_preset

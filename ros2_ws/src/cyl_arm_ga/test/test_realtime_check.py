@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from cyl_arm_bag import BagReader
-from cyl_arm_ga.realtime_check import analyse
-from cyl_arm_ga.realtime_check import loop_delay
-from cyl_arm_ga.realtime_check import main
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.commands.realtime_check import analyse
+from cyl_arm_ga.commands.realtime_check import loop_delay
+from cyl_arm_ga.commands.realtime_check import main
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import load_preset
 from cyl_arm_smc.reference import paper_reference

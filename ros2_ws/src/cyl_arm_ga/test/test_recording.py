@@ -18,9 +18,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from cyl_arm_bag import BagWriter
-from cyl_arm_ga.recording import WORKER_TOPICS
-from cyl_arm_ga.recording import WorkerTap
-from cyl_arm_ga.workers import Worker
+from cyl_arm_ga.workers.processes import Worker
+from cyl_arm_ga.workers.recording import WORKER_TOPICS
+from cyl_arm_ga.workers.recording import WorkerTap
 from cyl_arm_interface.topics import COMMANDS
 from cyl_arm_interface.topics import JOINT_STATES
 from cyl_arm_interface.topics import READERS_IN_STATUS

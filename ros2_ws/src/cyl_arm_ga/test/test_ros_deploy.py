@@ -12,10 +12,10 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.twin import twin_episode
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.twin import twin_episode
+from cyl_arm_ga.workers.pool import WorkerPool
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig

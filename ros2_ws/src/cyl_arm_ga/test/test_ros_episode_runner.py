@@ -22,9 +22,9 @@ from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from cyl_arm_ga.ros_episode import RosEpisodeRunner
-from cyl_arm_ga.twin import Twin
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.episodes.twin import Twin
+from cyl_arm_ga.workers.episode_runner import RosEpisodeRunner
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_interface.parameters import config_path
 from cyl_arm_interface.topics import EPISODE_KEY
 from cyl_arm_interface.topics import STATUS_KEY
@@ -305,9 +305,9 @@ FIRST_RESULT_COMPILES = '''
 import json
 import numpy as np
 from std_msgs.msg import Float64MultiArray
-from cyl_arm_ga import metrics
-from cyl_arm_ga.episode import episode_from_states, EpisodeSpec
-from cyl_arm_ga.ros_episode import decode_states, load_analysis
+from cyl_arm_ga.episodes import metrics
+from cyl_arm_ga.episodes.episode import episode_from_states, EpisodeSpec
+from cyl_arm_ga.workers.episode_runner import decode_states, load_analysis
 from cyl_arm_interface.topics import EPISODE_STATE_COLUMNS
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc import reference

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from cyl_arm_ga.run_directory import CHECKPOINT
-from cyl_arm_ga.run_directory import RunDirectory
-from cyl_arm_ga.run_directory import RunDirectoryError
+from cyl_arm_ga.tuning.run_directory import CHECKPOINT
+from cyl_arm_ga.tuning.run_directory import RunDirectory
+from cyl_arm_ga.tuning.run_directory import RunDirectoryError
 
 
 CHECKPOINT_TEXT = json.dumps({'settings': {'scenario': 'paper'}, 'ga': {'generation': 3},

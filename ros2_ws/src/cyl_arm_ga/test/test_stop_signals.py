@@ -6,9 +6,9 @@ import threading
 
 import pytest
 
-from cyl_arm_ga.stop_signals import Stop
-from cyl_arm_ga.stop_signals import STOP_SIGNALS
-from cyl_arm_ga.stop_signals import StopSignals
+from cyl_arm_ga.commands.stop_signals import Stop
+from cyl_arm_ga.commands.stop_signals import STOP_SIGNALS
+from cyl_arm_ga.commands.stop_signals import StopSignals
 
 
 class CallbackExecutor:

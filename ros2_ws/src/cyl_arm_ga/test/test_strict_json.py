@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from cyl_arm_ga.run_directory import RunDirectory
 from cyl_arm_ga.strict_json import dumps
 from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_ga.strict_json import number
+from cyl_arm_ga.tuning.run_directory import RunDirectory
 
 
 def strict_loads(text):

@@ -9,15 +9,15 @@ import pytest
 
 from cyl_arm_ga import tune
 from cyl_arm_ga import TuningSettings
-from cyl_arm_ga.tuning import result_schema_errors
+from cyl_arm_ga.tuning.tune import result_schema_errors
 
 
 def test_tune_and_its_settings_import_without_rclpy_or_messages():
     code = ('import sys\nimport cyl_arm_ga\ncyl_arm_ga.tune, cyl_arm_ga.TuningSettings\n'
-            'from cyl_arm_ga.settings import TuningSettings\n'
+            'from cyl_arm_ga.tuning.settings import TuningSettings\n'
             'assert "rclpy" not in sys.modules, "rclpy imported"\n'
             'assert "std_msgs" not in sys.modules, "std_msgs imported"\n'
-            'assert "cyl_arm_ga.tuning" in sys.modules\nprint("ok")\n')
+            'assert "cyl_arm_ga.tuning.tune" in sys.modules\nprint("ok")\n')
     completed = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                                timeout=120)
     assert completed.returncode == 0 and completed.stdout == 'ok\n', completed.stderr

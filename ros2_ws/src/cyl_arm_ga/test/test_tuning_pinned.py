@@ -18,8 +18,8 @@ import pytest
 
 from cyl_arm_ga import tune
 from cyl_arm_ga import TuningSettings
-from cyl_arm_ga.tuning import result_schema_errors
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.tuning.tune import result_schema_errors
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import config_from_parameters
 from cyl_arm_smc.presets import parameters_from_file

@@ -5,8 +5,8 @@ import numba
 import numpy as np
 import pytest
 
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.integrator import advance
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import step_time

@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.presets import load_preset

@@ -2,7 +2,7 @@
 
 import pytest
 
-from cyl_arm_ga.worker import parse
+from cyl_arm_ga.commands.worker import parse
 
 
 def test_namespace_and_scenario_from_ros_arguments():

@@ -11,9 +11,9 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from cyl_arm_ga.ros_evaluation import NoWorkers
-from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.workers import executable
+from cyl_arm_ga.workers.pool import NoWorkers
+from cyl_arm_ga.workers.pool import WorkerPool
+from cyl_arm_ga.workers.processes import executable
 from cyl_arm_interface.topics import COMMAND_QOS
 from cyl_arm_interface.topics import COMMAND_READERS_KEY
 from cyl_arm_interface.topics import COMMANDS

@@ -15,19 +15,19 @@ import time
 
 from std_msgs.msg import String
 
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
-from cyl_arm_ga.problems import genes_dict
-from cyl_arm_ga.recording import WorkerTap
-from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.settings import TuningSettings
+from cyl_arm_ga.episodes.metrics import METRICS
+from cyl_arm_ga.episodes.metrics import relative_difference
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_ga.studies.comparison_bag import EPISODE_TOPIC
 from cyl_arm_ga.studies.comparison_bag import GA_TOPIC
 from cyl_arm_ga.studies.comparison_bag import RUN_TOPIC
 from cyl_arm_ga.studies.comparison_bag import scenario_record
-from cyl_arm_ga.tuning import tune
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.tuning.problems import genes_dict
+from cyl_arm_ga.tuning.settings import TuningSettings
+from cyl_arm_ga.tuning.tune import tune
+from cyl_arm_ga.workers.pool import WorkerPool
+from cyl_arm_ga.workers.recording import WorkerTap
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.presets import load_preset
 

@@ -29,14 +29,14 @@ import os
 import numpy as np
 
 from cyl_arm_bag import BagReader
-from cyl_arm_ga.episode import Episode
-from cyl_arm_ga.episode import episode_from_states
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.episode import stamp_ns
-from cyl_arm_ga.episode import states_problem
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
+from cyl_arm_ga.episodes.episode import Episode
+from cyl_arm_ga.episodes.episode import episode_from_states
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.episode import stamp_ns
+from cyl_arm_ga.episodes.episode import states_problem
+from cyl_arm_ga.episodes.metrics import METRICS
+from cyl_arm_ga.episodes.metrics import relative_difference
 from cyl_arm_ga.strict_json import json_safe
 from cyl_arm_interface.topics import JOINT_STATES
 from cyl_arm_interface.topics import SMC_REFERENCE

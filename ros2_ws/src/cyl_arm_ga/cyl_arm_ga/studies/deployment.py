@@ -12,7 +12,7 @@ import csv
 import json
 import os
 
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import GENE_NAMES

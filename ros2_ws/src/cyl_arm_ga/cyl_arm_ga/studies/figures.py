@@ -6,10 +6,10 @@ then the GA convergence, the robustness box plots and the chattering trade-off. 
 is a function of data (episode.Episode, dicts) returning the file it wrote.
 Figures are matplotlib `Figure` objects saved through the Agg canvas, never pyplot: no
 display, no global figure state. A controller has one colour in every figure
-(cyl_arm_ga.colours). Signals that chatter (a sign law switches every period) would paint a
-solid band over the other lines: the torque and sliding figures draw each controller as its
-range and mean per short bin over the whole episode, and beside it a short window sample by
-sample.
+(cyl_arm_ga.plotting.colours). Signals that chatter (a sign law switches every period)
+would paint a solid band over the other lines: the torque and sliding figures draw each
+controller as its range and mean per short bin over the whole episode, and beside it a short
+window sample by sample.
 """
 
 import os
@@ -18,9 +18,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 import numpy as np
 
-from cyl_arm_ga.colours import colour as color
-from cyl_arm_ga.colours import FRONT_COLOUR
-from cyl_arm_ga.colours import OTHER_COLOUR
+from cyl_arm_ga.plotting.colours import colour as color
+from cyl_arm_ga.plotting.colours import FRONT_COLOUR
+from cyl_arm_ga.plotting.colours import OTHER_COLOUR
 from cyl_arm_ga.studies.dense_signals import banded
 from cyl_arm_ga.studies.dense_signals import bin_periods
 from cyl_arm_ga.studies.dense_signals import fit_window

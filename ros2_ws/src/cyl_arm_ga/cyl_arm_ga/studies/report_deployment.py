@@ -3,7 +3,7 @@ on the acceptance plants under deployment conditions, its front, its realtime ch
 
 import os
 
-from cyl_arm_ga.pareto_figures import front_figure
+from cyl_arm_ga.plotting.front import front_figure
 from cyl_arm_ga.studies import figures
 from cyl_arm_ga.studies.deployment import BASELINES
 from cyl_arm_ga.studies.deployment import CHOSEN

@@ -17,12 +17,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.ga import GA
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.problems import ChatteringWeightedProblem
-from cyl_arm_ga.problems import TwinProblem
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.tuning.problems import ChatteringWeightedProblem
+from cyl_arm_ga.tuning.problems import TwinProblem
 from cyl_arm_smc.laws import GENE_NAMES
 
 

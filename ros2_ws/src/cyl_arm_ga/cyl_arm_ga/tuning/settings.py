@@ -19,12 +19,12 @@ import math
 import os
 
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.pareto import check_plant_set
-from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
-from cyl_arm_ga.pareto import DEFAULT_POPULATION
-from cyl_arm_ga.pareto import DEFAULT_SCENARIO
-from cyl_arm_ga.pareto import ParetoSettings
-from cyl_arm_ga.run_start import DEFAULT_REFERENCE
+from cyl_arm_ga.tuning.deployment import check_plant_set
+from cyl_arm_ga.tuning.deployment import DEFAULT_GENERATIONS
+from cyl_arm_ga.tuning.deployment import DEFAULT_POPULATION
+from cyl_arm_ga.tuning.deployment import DEFAULT_SCENARIO
+from cyl_arm_ga.tuning.deployment import ParetoSettings
+from cyl_arm_ga.tuning.ise_start import DEFAULT_REFERENCE
 from cyl_arm_model.dynamics import MODELS
 from cyl_arm_sim.scenarios import load_scenarios
 from cyl_arm_smc.reference import sine_parameters

@@ -21,10 +21,10 @@ import time
 
 import yaml
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.metrics import METRICS
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.metrics import METRICS
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.strict_json import dumps
-from cyl_arm_ga.twin import Twin
 from cyl_arm_model.dynamics import MODELS
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
@@ -153,7 +153,7 @@ def run_ros(spec, repeat, namespace, plants=None):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from cyl_arm_ga.ros_evaluation import WorkerPool
+    from cyl_arm_ga.workers.pool import WorkerPool
     rclpy.init()
     node = rclpy.create_node('evaluate')
     executor = SingleThreadedExecutor()
@@ -192,7 +192,7 @@ def main(argv=None):
         episode, wall = (run_twin(spec, args.repeat) if plants is None
                          else (run_twin_plants(spec, plants), None))
     else:
-        from cyl_arm_ga.ros_evaluation import NoWorkers
+        from cyl_arm_ga.workers.pool import NoWorkers
         try:
             episode, wall = run_ros(spec, args.repeat, args.namespace, plants)
         except NoWorkers as error:

@@ -1,9 +1,9 @@
 """Objective ise's search: the GA (cyl_arm_ga.ga) on the ISE of one EpisodeSpec, the
 paper's tuning (SPEC 5), as a run.Run drives it.
 
-Its problem is a TwinProblem or a RosProblem of the run's EpisodeSpec (cyl_arm_ga.problems),
+Its problem is a TwinProblem or a RosProblem of the run's EpisodeSpec (cyl_arm_ga.tuning.problems),
 the one value that says what every episode runs, on the twin and over ROS alike; it starts
-where run_start says (directory, settings, checkpoint). Over ROS it records the episodes
+where ise_start says (directory, settings, checkpoint). Over ROS it records the episodes
 into the run bag (record 'all'), verifies the best gains against the twin (verify
 'improvements' or 'final'), and writes result.json and best_gains.yaml.
 """
@@ -13,23 +13,23 @@ import time
 
 import numpy as np
 
-from cyl_arm_ga.divergences import diverged_cell
-from cyl_arm_ga.divergences import DivergenceLog
-from cyl_arm_ga.divergences import worst_reason
-from cyl_arm_ga.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.twin import twin_episode
 from cyl_arm_ga.ga import GA
-from cyl_arm_ga.problems import genes_dict
-from cyl_arm_ga.problems import RosProblem
-from cyl_arm_ga.problems import TwinProblem
-from cyl_arm_ga.run import HEADER_EVERY
-from cyl_arm_ga.run import PrintLogger
-from cyl_arm_ga.run import Run
-from cyl_arm_ga.run import Search
-from cyl_arm_ga.run_start import SETTINGS_OF_THE_RUN
-from cyl_arm_ga.run_start import start_run
-from cyl_arm_ga.run_summary import deployment_warning
 from cyl_arm_ga.strict_json import dumps
-from cyl_arm_ga.twin import twin_episode
+from cyl_arm_ga.tuning.divergences import diverged_cell
+from cyl_arm_ga.tuning.divergences import DivergenceLog
+from cyl_arm_ga.tuning.divergences import worst_reason
+from cyl_arm_ga.tuning.ise_start import SETTINGS_OF_THE_RUN
+from cyl_arm_ga.tuning.ise_start import start_run
+from cyl_arm_ga.tuning.ise_summary import deployment_warning
+from cyl_arm_ga.tuning.problems import genes_dict
+from cyl_arm_ga.tuning.problems import RosProblem
+from cyl_arm_ga.tuning.problems import TwinProblem
+from cyl_arm_ga.tuning.run import HEADER_EVERY
+from cyl_arm_ga.tuning.run import PrintLogger
+from cyl_arm_ga.tuning.run import Run
+from cyl_arm_ga.tuning.run import Search
 from cyl_arm_smc.laws import GENE_NAMES
 from cyl_arm_smc.presets import load_preset
 from cyl_arm_smc.reference import sine_parameters
@@ -40,7 +40,7 @@ class GASearch(Search):
 
     def __init__(self, problem, start):
         """The GA on `problem` (a TwinProblem or RosProblem of start.spec, or any problem of
-        cyl_arm_ga.problems) from `start` (run_start.start_run)."""
+        cyl_arm_ga.tuning.problems) from `start` (ise_start.start_run)."""
         self.problem = problem
         self.spec = problem.spec
         self.scenario = self.spec.scenario

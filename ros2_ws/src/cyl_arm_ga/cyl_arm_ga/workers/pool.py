@@ -11,10 +11,10 @@ on which worker ran what.
 
 import time
 
-from cyl_arm_ga.ros_episode import load_analysis
-from cyl_arm_ga.ros_episode import RosEpisodeRunner
-from cyl_arm_ga.ros_episode import WorkerFailure
-from cyl_arm_ga.workers import Worker
+from cyl_arm_ga.workers.episode_runner import load_analysis
+from cyl_arm_ga.workers.episode_runner import RosEpisodeRunner
+from cyl_arm_ga.workers.episode_runner import WorkerFailure
+from cyl_arm_ga.workers.processes import Worker
 from cyl_arm_interface.topics import COMMANDS
 from cyl_arm_interface.topics import JOINT_STATES
 from cyl_arm_interface.topics import SIM_RESET

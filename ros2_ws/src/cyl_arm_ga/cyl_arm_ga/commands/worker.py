@@ -1,7 +1,7 @@
 """`ros2 run cyl_arm_ga worker`: one lockstep `sim` + `smc` pair under a namespace.
 
-It runs them as the optimizer spawns them (cyl_arm_ga.workers.Worker), to start on another
-host of the same ROS 2 domain. The optimizer attaches with `-p spawn_workers:=false
+It runs them as the optimizer spawns them (cyl_arm_ga.workers.processes.Worker), to start
+on another host of the same ROS 2 domain. The optimizer attaches with `-p spawn_workers:=false
 -p worker_namespaces:=[...]`.
 
     ros2 run cyl_arm_ga worker --namespace /w1 --scenario 1khz
@@ -19,7 +19,7 @@ import signal
 import sys
 import time
 
-from cyl_arm_ga.workers import Worker
+from cyl_arm_ga.workers.processes import Worker
 from cyl_arm_sim.scenarios import load_scenarios
 
 

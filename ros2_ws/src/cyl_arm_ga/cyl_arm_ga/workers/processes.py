@@ -25,7 +25,7 @@ class Worker:
     """One sim + smc pair under `namespace`, in lockstep mode (or `mode`), for `scenario`;
     the smc loads `params_file` if one is given. `model` sets the plant's model and the
     controller's nominal one (None: the scenario's and the smc's defaults). `composed`: both
-    nodes in one process (`pair`, cyl_arm_ga.pair), else one process each."""
+    nodes in one process (`pair`, cyl_arm_ga.commands.pair), else one process each."""
 
     def __init__(self, namespace, scenario, log_dir=None, mode='lockstep', params_file=None,
                  model=None, composed=False):

@@ -18,11 +18,11 @@ import numba
 from numba.np.unsafe.ndarray import to_fixed_tuple
 import numpy as np
 
-from cyl_arm_ga.episode import analysed
-from cyl_arm_ga.episode import Episode  # noqa: F401  (the result type, also known from here)
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.episode import analysed
+from cyl_arm_ga.episodes.episode import Episode  # noqa: F401  (the result type, also known from here)
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
 from cyl_arm_model.dynamics import inertia_det_sign
 from cyl_arm_model.dynamics import jit
 from cyl_arm_model.dynamics import N_PARAMS

@@ -7,7 +7,7 @@ Objective ise (nine gains, one objective, no constraint):
   kernel, in parallel; its episodes carry the ISE, the fitness of SPEC 5, of those that
   did not diverge).
 - RosProblem: the same episodes over ROS, on a pool of sim + smc workers
-  (ros_evaluation.WorkerPool), each individual's spec sent whole to a worker.
+  (workers.pool.WorkerPool), each individual's spec sent whole to a worker.
 - ChatteringWeightedProblem: F = ISE + w_c·chattering + w_τ·Σ_i tau_peak_i over the whole
   episodes of another problem (the trade-off study of SPEC 5).
 
@@ -24,11 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cyl_arm_ga.episode import Episode
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.twin import PlantSetResult
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.episodes.episode import Episode
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.twin import PlantSetResult
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_sim.integrator import RUNNING
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.integrator import step_time

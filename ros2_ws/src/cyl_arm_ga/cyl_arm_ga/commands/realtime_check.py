@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.strict_json import dumps
-from cyl_arm_ga.twin import Twin
 from cyl_arm_interface.parameters import config_path
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.presets import config_from_parameters
@@ -134,7 +134,7 @@ def realtime_check(params_file, scenario_name='1khz_deploy', duration=10.0, outp
                    namespace=NAMESPACE):
     """Run the realtime loop of `params_file` for `duration` s of simulated time, recorded
     into `<output_dir>/bag`; returns a RealtimeCheck."""
-    from cyl_arm_ga.realtime_loop import run_loop
+    from cyl_arm_ga.workers.realtime_loop import run_loop
     scenario = get_scenario(scenario_name)
     config_from_parameters(parameters_from_file(params_file), source=params_file)  # refuse
     bag = os.path.join(output_dir, 'bag')

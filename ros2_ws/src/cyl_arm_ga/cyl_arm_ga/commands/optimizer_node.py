@@ -25,21 +25,21 @@ from std_msgs.msg import Int64
 from std_msgs.msg import MultiArrayDimension
 from std_msgs.msg import String
 
+from cyl_arm_ga.commands.stop_signals import Stop
+from cyl_arm_ga.commands.stop_signals import StopSignals
 from cyl_arm_ga.ga import GAOptions
-from cyl_arm_ga.pareto import DEFAULT_GENERATIONS
-from cyl_arm_ga.pareto import DEFAULT_POPULATION
-from cyl_arm_ga.pareto_search import pareto_summary
-from cyl_arm_ga.ros_evaluation import NoWorkers
-from cyl_arm_ga.ros_evaluation import WorkerPool
-from cyl_arm_ga.run import VerificationError
-from cyl_arm_ga.run_directory import RunDirectoryError
-from cyl_arm_ga.run_start import DEFAULT_REFERENCE
-from cyl_arm_ga.run_summary import summary
-from cyl_arm_ga.settings import SettingsError
-from cyl_arm_ga.settings import TuningSettings
-from cyl_arm_ga.stop_signals import Stop
-from cyl_arm_ga.stop_signals import StopSignals
-from cyl_arm_ga.tuning import Tuning
+from cyl_arm_ga.tuning.deployment import DEFAULT_GENERATIONS
+from cyl_arm_ga.tuning.deployment import DEFAULT_POPULATION
+from cyl_arm_ga.tuning.ise_start import DEFAULT_REFERENCE
+from cyl_arm_ga.tuning.ise_summary import summary
+from cyl_arm_ga.tuning.pareto_search import pareto_summary
+from cyl_arm_ga.tuning.run import VerificationError
+from cyl_arm_ga.tuning.run_directory import RunDirectoryError
+from cyl_arm_ga.tuning.settings import SettingsError
+from cyl_arm_ga.tuning.settings import TuningSettings
+from cyl_arm_ga.tuning.tune import Tuning
+from cyl_arm_ga.workers.pool import NoWorkers
+from cyl_arm_ga.workers.pool import WorkerPool
 from cyl_arm_interface.spin import make_executor
 from cyl_arm_smc.laws import GENE_NAMES
 

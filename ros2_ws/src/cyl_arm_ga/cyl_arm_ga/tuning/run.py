@@ -1,14 +1,14 @@
 """One tuning run of either objective, from its first generation (or a checkpoint) to its
 result files.
 
-A Run drives its objective's search (ga_search.GASearch: the GA on objective ise;
-pareto_search.ParetoSearch: NSGA-II on the plant set of objective pareto) one generation at
-a time: the algorithm's ask(), the problem's Evaluation of the batch (cyl_arm_ga.problems, on
-the twin or over ROS), tell(); then the generation's row on the display and the progress
-sink, the checkpoint, history.csv and diverged.csv, so that a run stopped at any point
-resumes where it was. At its end the search verifies its result over ROS (if asked) and
-writes the result files. The Run owns the run's resources, the workers among them, and
-closes each even if another fails.
+A Run drives its objective's search (ise_search.GASearch: the GA on objective ise;
+pareto_search.ParetoSearch: NSGA-II on the plant set of objective pareto) one generation at a
+time: the algorithm's ask(), the problem's Evaluation of the batch (cyl_arm_ga.tuning.problems,
+on the twin or over ROS), tell(); then the generation's row on the display and the progress
+sink, the checkpoint, history.csv and diverged.csv, so that a run stopped at any point resumes
+where it was. At its end the search verifies its result over ROS (if asked) and writes the
+result files. The Run owns the run's resources, the workers among them, and closes each even if
+another fails.
 
 Node-agnostic: tuning.Tuning (which `tune()` and the optimizer node use) builds it; a run on
 the twin alone needs no ROS at all. The algorithms (cyl_arm_ga.ga) know nothing of ROS.
@@ -18,9 +18,9 @@ import os
 import sys
 import time
 
-from cyl_arm_ga.metrics import METRICS
-from cyl_arm_ga.metrics import relative_difference
-from cyl_arm_ga.twin import twin_episode
+from cyl_arm_ga.episodes.metrics import METRICS
+from cyl_arm_ga.episodes.metrics import relative_difference
+from cyl_arm_ga.episodes.twin import twin_episode
 
 
 VERIFY_TOLERANCE = 1e-9
@@ -125,7 +125,7 @@ class Run:
     def __init__(self, search, directory, settings, out=print, sink=None, logger=None,
                  pool=None):
         """A run of `search` in `directory` (run_directory.RunDirectory, prepared) with its
-        TuningSettings; `pool` (ros_evaluation.WorkerPool, the run owns and closes it)
+        TuningSettings; `pool` (workers.pool.WorkerPool, the run owns and closes it)
         serves the episodes, verification and recording over ROS; progress goes to `sink`
         (the optimizer node's topics, by default nowhere)."""
         self.search = search
@@ -164,7 +164,7 @@ class Run:
 
     def start_recorder(self):
         """Record the workers' topics into the run bag."""
-        from cyl_arm_ga.recording import WorkerTap  # rclpy: a run on the twin needs none
+        from cyl_arm_ga.workers.recording import WorkerTap  # rclpy: a run on the twin needs none
         self.recorder = WorkerTap(self.pool.node.context, self.bag, list(self.pool.runners),
                                   parameter_events=True)
         self.recorder.open(self.pool.executor.spin_once, self.logger)

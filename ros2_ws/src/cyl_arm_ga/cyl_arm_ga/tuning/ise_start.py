@@ -5,9 +5,9 @@ the run's problem and workers from a RunStart.
 
 from dataclasses import dataclass
 
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.run_directory import RunDirectory
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.tuning.run_directory import RunDirectory
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
 from cyl_arm_smc.reference import sine_parameters

@@ -4,9 +4,9 @@ states becomes an Episode (the one analysis of the twin, the ROS episode and the
 An EpisodeSpec carries everything an episode depends on: the scenario (sampling, length,
 initial state, disturbances, actuation delay and actuator limits, model), the controller
 (gains, law, boundary layer, fuzzy scales, torque limit), the reference q_d(t) of each joint,
-the plant and the controller's nominal model. The twin runs it in process (twin.Twin.of);
-the ROS episode runner sends all of it to the worker's `sim` and `smc` (ros_episode), so the
-two cannot disagree by one side forgetting a value.
+the plant and the controller's nominal model. The twin runs it in process (twin.Twin.of); the
+ROS episode runner sends all of it to the worker's `sim` and `smc` (workers.episode_runner), so
+the two cannot disagree by one side forgetting a value.
 
 The metrics of SPEC 3 (metrics.episode_metrics) are computed from the control samples
 k = 0 … K−1, with e_k = q_d(t_k) − q_k and τ_k the τ applied over period k. From a recorded
@@ -22,8 +22,8 @@ import struct
 
 import numpy as np
 
-from cyl_arm_ga.metrics import DIVERGED_FITNESS
-from cyl_arm_ga.metrics import episode_metrics
+from cyl_arm_ga.episodes.metrics import DIVERGED_FITNESS
+from cyl_arm_ga.episodes.metrics import episode_metrics
 from cyl_arm_model.dynamics import PlantParams
 from cyl_arm_sim.scenarios import Scenario
 from cyl_arm_smc.laws import ControllerConfig

@@ -15,8 +15,8 @@ from std_srvs.srv import Trigger
 
 from cyl_arm_bag import BagReader
 from cyl_arm_bag import BagWriter
-from cyl_arm_ga.recording import WorkerTap
-from cyl_arm_ga.workers import Worker
+from cyl_arm_ga.workers.processes import Worker
+from cyl_arm_ga.workers.recording import WorkerTap
 from cyl_arm_interface.topics import answered_stamp
 from cyl_arm_interface.topics import COMMANDS
 from cyl_arm_interface.topics import EPISODE_KEY

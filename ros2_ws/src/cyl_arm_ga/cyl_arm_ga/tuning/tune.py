@@ -8,21 +8,21 @@
 The run writes its run directory (result.json, history.csv, checkpoint.json, ...) as the
 optimizer node's does. A run on the twin alone (evaluation twin, verify and record none)
 needs no ROS; evaluation, verification or recording over ROS need the workers of a node:
-`workers(scenario, namespaces, log_dir)` returns its ros_evaluation.WorkerPool.
+`workers(scenario, namespaces, log_dir)` returns its workers.pool.WorkerPool.
 """
 
 from dataclasses import dataclass
 
-from cyl_arm_ga.ise_search import ise_run
-from cyl_arm_ga.pareto_search import pareto_run
-from cyl_arm_ga.problems import config_of
-from cyl_arm_ga.problems import PARETO_GENE_NAMES
-from cyl_arm_ga.problems import RosProblem
-from cyl_arm_ga.problems import TwinProblem
-from cyl_arm_ga.run import PrintLogger
-from cyl_arm_ga.run import SilentSink
-from cyl_arm_ga.run_directory import RunDirectory
-from cyl_arm_ga.run_start import start_run
+from cyl_arm_ga.tuning.ise_search import ise_run
+from cyl_arm_ga.tuning.ise_start import start_run
+from cyl_arm_ga.tuning.pareto_search import pareto_run
+from cyl_arm_ga.tuning.problems import config_of
+from cyl_arm_ga.tuning.problems import PARETO_GENE_NAMES
+from cyl_arm_ga.tuning.problems import RosProblem
+from cyl_arm_ga.tuning.problems import TwinProblem
+from cyl_arm_ga.tuning.run import PrintLogger
+from cyl_arm_ga.tuning.run import SilentSink
+from cyl_arm_ga.tuning.run_directory import RunDirectory
 from cyl_arm_smc.laws import GENE_NAMES
 
 

@@ -235,11 +235,11 @@ def _deployment(args, output_dir):
     or of a tuning run on the twin, with its realtime check."""
     from dataclasses import asdict
 
-    from cyl_arm_ga.realtime_check import realtime_check
-    from cyl_arm_ga.settings import TuningSettings
+    from cyl_arm_ga.commands.realtime_check import realtime_check
     from cyl_arm_ga.studies.deployment import deployment_study
     from cyl_arm_ga.studies.deployment import front_from_run
-    from cyl_arm_ga.tuning import tune
+    from cyl_arm_ga.tuning.settings import TuningSettings
+    from cyl_arm_ga.tuning.tune import tune
     from cyl_arm_smc.presets import config_from_parameters
     from cyl_arm_smc.presets import parameters_from_file
     from cyl_arm_smc.presets import write_parameter_file

@@ -22,14 +22,14 @@ import math
 
 import numpy as np
 
-from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.twin import Twin
 from cyl_arm_ga.ga import NSGA2
 from cyl_arm_ga.ga import NSGA2Options
 from cyl_arm_ga.ga.options import is_int
-from cyl_arm_ga.problems import config_of
-from cyl_arm_ga.problems import PARETO_GENE_NAMES
-from cyl_arm_ga.problems import PlantSetProblem
-from cyl_arm_ga.twin import Twin
+from cyl_arm_ga.tuning.problems import config_of
+from cyl_arm_ga.tuning.problems import PARETO_GENE_NAMES
+from cyl_arm_ga.tuning.problems import PlantSetProblem
 from cyl_arm_sim.plant_sets import plant_set
 from cyl_arm_sim.scenarios import get_scenario
 from cyl_arm_smc.laws import ControllerConfig
@@ -108,7 +108,7 @@ def choose(objectives, violation, limit):
 @dataclass
 class FrontResult:
     """The outcome of NSGA-II on the plant set: the front and the chosen point (a run's
-    whole result is cyl_arm_ga.tuning.TuningResult)."""
+    whole result is cyl_arm_ga.tuning.tune.TuningResult)."""
 
     success: bool
     message: str

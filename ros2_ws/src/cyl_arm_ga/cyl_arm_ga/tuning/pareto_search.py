@@ -1,5 +1,5 @@
-"""Objective pareto's search: the deployment tuning (cyl_arm_ga.pareto, NSGA-II on a plant
-set) as a run.Run drives it, with its per-generation row and display, its checkpoint,
+"""Objective pareto's search: the deployment tuning (cyl_arm_ga.tuning.deployment, NSGA-II
+on a plant set) as a run.Run drives it, with its per-generation row and display, its checkpoint,
 history.csv, front.csv, the front figure, result.json and best_gains.yaml.
 
 The search runs on the twin or, with evaluation 'ros', on the run's workers
@@ -17,23 +17,23 @@ import time
 
 import numpy as np
 
-from cyl_arm_ga.divergences import diverged_cell
-from cyl_arm_ga.divergences import DivergenceLog
-from cyl_arm_ga.divergences import worst_reason
-from cyl_arm_ga.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import EpisodeSpec
 from cyl_arm_ga.ga.ranking import hypervolume_2d
-from cyl_arm_ga.pareto import OBJECTIVES
-from cyl_arm_ga.pareto import PARETO_GENE_NAMES
-from cyl_arm_ga.pareto import ParetoSettings
-from cyl_arm_ga.pareto import ParetoTuning
-from cyl_arm_ga.pareto_figures import front_figure
-from cyl_arm_ga.problems import genes_dict
-from cyl_arm_ga.problems import RosPlantSetProblem
-from cyl_arm_ga.run import HEADER_EVERY
-from cyl_arm_ga.run import PrintLogger
-from cyl_arm_ga.run import Run
-from cyl_arm_ga.run import Search
-from cyl_arm_ga.run_directory import RunDirectory
+from cyl_arm_ga.plotting.front import front_figure
+from cyl_arm_ga.tuning.deployment import OBJECTIVES
+from cyl_arm_ga.tuning.deployment import PARETO_GENE_NAMES
+from cyl_arm_ga.tuning.deployment import ParetoSettings
+from cyl_arm_ga.tuning.deployment import ParetoTuning
+from cyl_arm_ga.tuning.divergences import diverged_cell
+from cyl_arm_ga.tuning.divergences import DivergenceLog
+from cyl_arm_ga.tuning.divergences import worst_reason
+from cyl_arm_ga.tuning.problems import genes_dict
+from cyl_arm_ga.tuning.problems import RosPlantSetProblem
+from cyl_arm_ga.tuning.run import HEADER_EVERY
+from cyl_arm_ga.tuning.run import PrintLogger
+from cyl_arm_ga.tuning.run import Run
+from cyl_arm_ga.tuning.run import Search
+from cyl_arm_ga.tuning.run_directory import RunDirectory
 from cyl_arm_sim.integrator import STATUS_REASONS
 from cyl_arm_sim.scenarios import get_scenario
 

@@ -1,7 +1,7 @@
-"""An EpisodeSpec (cyl_arm_ga.episode) as the parameters of the worker's nodes: what the
+"""An EpisodeSpec (cyl_arm_ga.episodes.episode) as the parameters of the worker's nodes: what the
 `smc` needs (controller, torque limit, reference, nominal model) and what the `sim` needs
 (plant, sampling, length, initial state, disturbance, actuator), each sent in one atomic call
-by the episode runner (cyl_arm_ga.ros_episode)."""
+by the episode runner (cyl_arm_ga.workers.episode_runner)."""
 
 
 from rcl_interfaces.msg import Parameter

@@ -4,9 +4,9 @@ import textwrap
 
 import numpy as np
 
-from cyl_arm_ga.colours import colour
-from cyl_arm_ga.colours import FRONT_COLOUR
-from cyl_arm_ga.colours import PRESET_NAMES
+from cyl_arm_ga.plotting.colours import colour
+from cyl_arm_ga.plotting.colours import FRONT_COLOUR
+from cyl_arm_ga.plotting.colours import PRESET_NAMES
 
 
 PRESET_MARKERS = {'conventional_smc': 's', 'fuzzy_smc': 'D', 'table2': '^'}

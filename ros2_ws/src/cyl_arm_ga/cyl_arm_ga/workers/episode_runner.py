@@ -2,16 +2,15 @@
 the episode's states when it ends.
 
 The worker's `sim` and `smc` run the loop by themselves; this side sends the EpisodeSpec
-(cyl_arm_ga.episode) with one atomic parameter call to the smc (gains, law, boundary layer,
-fuzzy scales, torque limit, reference, nominal model) and, for what differs from what the sim
-last accepted, one to the sim (plant, sampling, length, initial state, disturbance, actuation
-delay and actuator limits), so that the loop runs exactly what the twin runs; then it calls
-`sim/reset` and takes the episode's states from `sim/episode_states`, the one message the
+(cyl_arm_ga.episodes.episode) with one atomic parameter call to the smc (gains, law, boundary
+layer, fuzzy scales, torque limit, reference, nominal model) and, for what differs from what
+the sim last accepted, one to the sim (plant, sampling, length, initial state, disturbance,
+actuation delay and actuator limits), so that the loop runs exactly what the twin runs; then it
+calls `sim/reset` and takes the episode's states from `sim/episode_states`, the one message the
 sim publishes when the episode ends (this side reads no `joint_states`: a second reader of
-every state slows the loop down). The episode's number is the one `sim/status` announces
-after the reset; the statuses the sim publishes while it runs show it advancing. The
-Episode is then computed from the states by episode.episode_from_states, as a bag's
-episodes are.
+every state slows the loop down). The episode's number is the one `sim/status` announces after
+the reset; the statuses the sim publishes while it runs show it advancing. The Episode is then
+computed from the states by episode.episode_from_states, as a bag's episodes are.
 """
 
 import time
@@ -22,13 +21,13 @@ from rcl_interfaces.srv import SetParametersAtomically
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from cyl_arm_ga.episode import episode_from_states
-from cyl_arm_ga.episode import EpisodeSpec
-from cyl_arm_ga.episode import PAPER_REFERENCE
-from cyl_arm_ga.episode import states_problem
-from cyl_arm_ga.episode_parameters import controller_parameters
-from cyl_arm_ga.episode_parameters import parameter
-from cyl_arm_ga.episode_parameters import sim_values
+from cyl_arm_ga.episodes.episode import episode_from_states
+from cyl_arm_ga.episodes.episode import EpisodeSpec
+from cyl_arm_ga.episodes.episode import PAPER_REFERENCE
+from cyl_arm_ga.episodes.episode import states_problem
+from cyl_arm_ga.workers.episode_parameters import controller_parameters
+from cyl_arm_ga.workers.episode_parameters import parameter
+from cyl_arm_ga.workers.episode_parameters import sim_values
 from cyl_arm_interface.topics import EPISODE_KEY
 from cyl_arm_interface.topics import episode_of_states
 from cyl_arm_interface.topics import EPISODE_STATE_COLUMNS

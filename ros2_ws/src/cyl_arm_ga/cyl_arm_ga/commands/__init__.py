@@ -1,0 +1,1 @@
+"""The executables of `ros2 run cyl_arm_ga`, one module each, thin over the library."""
