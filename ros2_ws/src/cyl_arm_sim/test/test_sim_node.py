@@ -620,7 +620,10 @@ def test_lockstep_sim_status_says_when_its_controller_connects_and_leaves(
         return int(values['joint_states_readers']), int(values['command_writers'])
     assert wait_until(lambda: matched() == (0, 1), REPLY_TIMEOUT), \
         f'sim/status says {matched()} (readers, writers), not the probe\'s writer alone'
-    assert int(probe.status()['status_readers']) >= 1, probe.status()
+    # the count is the sim's matched-event count: a status sent as the DDS match was made
+    # can precede the event, and the sim says it again once the event is taken
+    assert wait_until(lambda: int(probe.status()['status_readers']) >= 1, REPLY_TIMEOUT), \
+        f'sim/status does not count the probe as its reader: {probe.status()}'
     probe.subscribe_states()
     assert wait_until(lambda: matched() == (1, 1), REPLY_TIMEOUT), \
         f'sim/status says {matched()} (readers, writers) after the probe subscribed'
