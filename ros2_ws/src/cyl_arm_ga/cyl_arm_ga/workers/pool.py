@@ -30,6 +30,12 @@ class NoWorkers(Exception):
 
 
 class WorkerPool:
+    """Workers go from starting (until _ready) to running episodes. A spawned one that
+    fails is killed (a hung one would not act on SIGINT) and, once its processes are gone,
+    started again in its namespace. Each step is taken by the loop that polls the episodes
+    (_tend), never waited for: the other workers' episodes go on meanwhile, on their own
+    stall clocks, and a failure of theirs is found and replaced alike."""
+
     def __init__(self, node, executor, scenario, namespaces, spawn, log_dir=None,
                  stall_timeout=5.0, logger=None, composed=False):
         self.node = node
@@ -42,18 +48,21 @@ class WorkerPool:
         self.logger = logger or node.get_logger()
         self.workers = {}   # namespace -> Worker (spawned) or None (attached)
         self.runners = {}   # namespace -> RosEpisodeRunner
+        self.starting = {}  # namespace -> monotonic s it must be ready by (None: not timed)
+        self.ending = {}    # namespace -> its failed Worker, killed, until its processes end
         self.replacements = 0
         for namespace in namespaces:
-            self._add(namespace)
+            self._add(namespace, deadline=None)
         if self.runners:  # while the workers start
             load_analysis(next(iter(self.runners.values())).spec_of(None))
 
-    def _add(self, namespace):
+    def _add(self, namespace, deadline):
         worker = Worker(namespace, self.scenario.name, self.log_dir, model=self.scenario.model,
                         composed=self.composed).start() if self.spawn else None
         self.workers[namespace] = worker
         self.runners[namespace] = RosEpisodeRunner(
             self.node, namespace, self.scenario, stall_timeout=self.stall_timeout)
+        self.starting[namespace] = deadline
 
     def _connected(self, namespace):
         """The worker's loop is wired: the smc publishes commands the sim subscribes to, and
@@ -65,39 +74,62 @@ class WorkerPool:
                 and node.count_subscribers(f'{ns}/{JOINT_STATES}') >= 1)
 
     def wait_ready(self, timeout=WORKER_START_TIMEOUT):
+        """Wait until every worker (replacements too) is ready; NoWorkers if one exits while
+        starting or is not ready within `timeout`."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        while True:
             # This side sees the graph; the sim and smc may see each other later (on other
             # hosts, up to a DDS announcement period): the sim says when they do.
-            if all(self._ready(ns) for ns in self.runners):
+            self._tend()
+            if not self.starting and not self.ending:
                 return
-            for namespace, worker in self.workers.items():
-                if worker is not None and not worker.alive():
-                    raise NoWorkers(f'worker {namespace} exited while starting '
-                                    f'(see its log in {self.log_dir})')
+            if time.monotonic() > deadline:
+                raise self._not_up(list(self.starting) + list(self.ending), timeout)
             self.executor.spin_once(timeout_sec=0.1)
-        missing = [ns for ns in self.runners if not self._ready(ns)]
-        raise NoWorkers(f'workers {missing} did not come up within {timeout:g} s (no '
-                        f'{missing[0]}/{SIM_RESET} or {missing[0]}/{SMC_NODE} parameter '
-                        'service, or '
-                        f'the sim and smc of {missing[0]} are not connected)')
 
     def _ready(self, namespace):
         runner = self.runners[namespace]
         return (runner.services_ready() and self._connected(namespace)
                 and runner.controller_connected())
 
+    def _not_up(self, missing, timeout):
+        return NoWorkers(f'workers {missing} did not come up within {timeout:g} s (no '
+                         f'{missing[0]}/{SIM_RESET} or {missing[0]}/{SMC_NODE} parameter '
+                         'service, or '
+                         f'the sim and smc of {missing[0]} are not connected)')
+
+    def _tend(self):
+        """One step of each worker that is ending or starting: a failed one's processes
+        reaped, then its replacement started; a starting one ready, or NoWorkers if it
+        exited or its deadline passed."""
+        now = time.monotonic()
+        for namespace, worker in list(self.ending.items()):
+            # The replacement's runner subscribes once the failed processes are gone: none
+            # of their statuses can then pass for the replacement's.
+            if worker.ended():
+                del self.ending[namespace]
+                self._add(namespace, deadline=now + WORKER_START_TIMEOUT)
+        for namespace, deadline in list(self.starting.items()):
+            worker = self.workers[namespace]
+            if self._ready(namespace):
+                del self.starting[namespace]
+            elif worker is not None and not worker.alive():
+                raise NoWorkers(f'worker {namespace} exited while starting '
+                                f'(see its log in {self.log_dir})')
+            elif deadline is not None and now > deadline:
+                raise self._not_up([namespace], WORKER_START_TIMEOUT)
+
     def _replace(self, namespace, reason):
+        """Take the failed worker out: a spawned one ends and is started again (_tend)."""
         self.logger.warning(f'worker {namespace} failed ({reason}); '
                             + ('replacing it' if self.spawn else 'dropping it'))
         self.runners.pop(namespace).close()
         worker = self.workers.pop(namespace)
         if worker is not None:
-            worker.stop(timeout=2.0)
+            worker.kill()
+            self.ending[namespace] = worker
         if self.spawn:
             self.replacements += 1
-            self._add(namespace)
-            self.wait_ready()
         elif not self.runners:
             raise NoWorkers('every attached worker failed')
 
@@ -113,9 +145,12 @@ class WorkerPool:
         failures = [0] * len(specs)
         queue = list(range(len(specs)))
         busy = {}  # namespace -> index of the individual it runs
+        self._time_starts()
         while queue or busy:
+            self._tend()
+            self._replace_exited(busy)
             for namespace, runner in self.runners.items():
-                if namespace not in busy and queue:
+                if namespace not in busy and namespace not in self.starting and queue:
                     index = queue.pop(0)
                     busy[namespace] = index
                     runner.start(specs[index], publish_diagnostics,
@@ -125,9 +160,6 @@ class WorkerPool:
                 on_spin()
             for namespace in list(busy):
                 runner = self.runners[namespace]
-                worker = self.workers.get(namespace)
-                if worker is not None and not worker.alive() and runner.phase != 'finished':
-                    runner._fail(WorkerFailure(f'{namespace} process exited'))
                 if not runner.poll():
                     continue
                 index = busy.pop(namespace)
@@ -143,14 +175,33 @@ class WorkerPool:
                                         ) from None
                     queue.insert(0, index)
                     self._replace(namespace, failure)
-                    break  # runners changed: restart the scan
         return results
+
+    def _time_starts(self):
+        """Workers still starting that no wait_ready timed: ready within the start timeout."""
+        for namespace, deadline in self.starting.items():
+            if deadline is None:
+                self.starting[namespace] = time.monotonic() + WORKER_START_TIMEOUT
+
+    def _replace_exited(self, busy):
+        """A running worker whose process exited: its episode fails (poll finds it), or if it
+        has none it is replaced at once, not when it is next given one."""
+        for namespace, worker in list(self.workers.items()):
+            if worker is None or namespace in self.starting or worker.alive():
+                continue
+            runner = self.runners[namespace]
+            if namespace not in busy:
+                self._replace(namespace, WorkerFailure(f'{namespace} process exited'))
+            elif runner.phase != 'finished':
+                runner._fail(WorkerFailure(f'{namespace} process exited'))
 
     def close(self):
         for runner in self.runners.values():
             runner.close()
-        for worker in self.workers.values():
+        for worker in [*self.workers.values(), *self.ending.values()]:
             if worker is not None:
                 worker.stop()
         self.runners = {}
         self.workers = {}
+        self.starting = {}
+        self.ending = {}

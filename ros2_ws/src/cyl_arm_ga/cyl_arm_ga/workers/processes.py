@@ -68,6 +68,15 @@ class Worker:
     def alive(self):
         return bool(self.processes) and all(p.poll() is None for p in self.processes.values())
 
+    def kill(self):
+        """SIGKILL every process, without waiting: see ended()."""
+        for process in self.processes.values():
+            _signal_group(process, signal.SIGKILL)
+
+    def ended(self):
+        """Whether every process has exited and been reaped (without waiting)."""
+        return all(p.poll() is not None for p in self.processes.values())
+
     def stop(self, timeout=5.0):
         for process in self.processes.values():
             _signal_group(process, signal.SIGINT)
