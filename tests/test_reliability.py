@@ -1,8 +1,9 @@
 """Faults and bad input injected for real into the optimizer over ROS.
 
 Real processes, real signals, real namespaces: a worker's `sim` or `smc` is killed or stopped
-mid-episode, the optimizer itself is killed, interrupted or runs out of disk, and every
-parameter is tried with values it must refuse. The fault-free result these runs must end
+mid-episode (one worker's, or two workers' at once), the optimizer itself is killed,
+interrupted or runs out of disk, and every parameter is tried with values it must refuse.
+The fault-free result these runs must end
 with is that of the same settings and seed on the twin, which a fault-free run over ROS equals
 bit for bit (test_optimizer). Each run has a namespace of its own (`-r __ns:=/rel_...`, so its
 workers are /rel_.../w1 and /w2) and its processes are found by their command lines in /proc.
@@ -169,47 +170,70 @@ if os.environ.get('CYL_ARM_SOAK'):
               for signum in (signal.SIGKILL, signal.SIGSTOP)}
 
 
+def start_faulty_run(processes, tmp_path, wait_until, namespace, composed):
+    """A SMALL run over ROS in `namespace`, from its first checkpoint on, when both workers
+    are busy with generation 1; returns (optimizer, output directory, log)."""
+    optimizer, output, log = start_optimizer(
+        processes, tmp_path, namespace[1:], *SMALL, *OVER_ROS, 'record:=none',
+        f'stall_timeout:={STALL_TIMEOUT}',
+        'compose_workers:=' + ('true' if composed else 'false'), namespace=namespace)
+    assert wait_until(lambda: checkpoint_generation(output) >= 0, RUN_TIMEOUT), log.read_text()
+    return optimizer, output, log
+
+
+def assert_replaced(wait_until, log, faults, injected):
+    """Each worker of `faults` ({worker: (node, victim pid, signal)}), from the moment the
+    signals were sent: its failure is found in the run's log within its bound, its `node`
+    process ended and reaped (a stopped one too), a new one started. All are watched at once:
+    a replacement lives only as long as the run."""
+    found = {worker: {} for worker in faults}
+
+    def watch():
+        text = log.read_text()
+        for worker, (node, victim, _) in faults.items():
+            seen = found[worker]
+            for match in FAILED.finditer(text):
+                if match.group(2) == worker and float(match.group(1)) >= injected - 0.5:
+                    seen.setdefault('failure', (float(match.group(1)), match.group(3)))
+            if worker_process(worker, node) not in (None, victim):
+                seen['started'] = True
+            if gone(victim):
+                seen['gone'] = True
+        return all(len(seen) == 3 for seen in found.values())
+    assert wait_until(watch, STALL_TIMEOUT + 60), (
+        f'not every worker was found failed, its process gone and a new one started (seen: '
+        f'{found})\n{log.read_text()}')
+    for worker, (_, _, signum) in faults.items():
+        stamp, reason = found[worker]['failure']
+        if signum == signal.SIGKILL:
+            assert 'process exited' in reason
+            assert stamp - injected < 5.0, reason
+        else:
+            assert f'no progress for {STALL_TIMEOUT:g} s' in reason
+            assert stamp - injected < STALL_TIMEOUT + 5.0, reason
+
+
+def assert_ends_with_the_reference(optimizer, output, log, namespace, reference, replaced):
+    assert zombie_children(optimizer.pid) == []
+    assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
+    result = result_of(output)
+    assert_same_result(result, reference)
+    assert result['worker_replacements'] >= replaced
+    assert processes_of(namespace) == []
+
+
 def a_worker_fails_mid_episode(processes, tmp_path, wait_until, reference, node, signum):
     """A run whose worker w1 gets `signum` on its `node` process in generation 1: the failure
     is found, the process ended and replaced, and the run ends with the fault-free result."""
     namespace = f'/rel_{node}_{signum.name.lower()}'
-    optimizer, output, log = start_optimizer(
-        processes, tmp_path, namespace[1:], *SMALL, *OVER_ROS, 'record:=none',
-        f'stall_timeout:={STALL_TIMEOUT}',
-        'compose_workers:=' + ('true' if node == 'pair' else 'false'), namespace=namespace)
-    # From the first checkpoint on, both workers are busy with generation 1.
-    assert wait_until(lambda: checkpoint_generation(output) >= 0, RUN_TIMEOUT), log.read_text()
+    optimizer, output, log = start_faulty_run(processes, tmp_path, wait_until, namespace,
+                                              composed=node == 'pair')
     victim = worker_process(f'{namespace}/w1', node)
     assert victim is not None, command_lines()
     injected = time.time()
     os.kill(victim, signum)
-
-    def failure():
-        for match in FAILED.finditer(log.read_text()):
-            stamp, worker, reason = float(match.group(1)), match.group(2), match.group(3)
-            if worker == f'{namespace}/w1' and stamp >= injected - 0.5:
-                return stamp, reason
-        return None
-    detected = wait_until(failure, STALL_TIMEOUT + 60)
-    assert detected, log.read_text()
-    stamp, reason = detected
-    if signum == signal.SIGKILL:
-        assert 'process exited' in reason
-        assert stamp - injected < 5.0, reason
-    else:
-        assert f'no progress for {STALL_TIMEOUT:g} s' in reason
-        assert stamp - injected < STALL_TIMEOUT + 5.0, reason
-    # The failed pair was ended and reaped (a stopped process too), a new one started.
-    assert wait_until(lambda: gone(victim), 30), f'{victim} still there'
-    assert wait_until(lambda: worker_process(f'{namespace}/w1', node) not in (None, victim),
-                      60)
-    assert zombie_children(optimizer.pid) == []
-
-    assert optimizer.wait(timeout=RUN_TIMEOUT) == 0, log.read_text()
-    result = result_of(output)
-    assert_same_result(result, reference)
-    assert result['worker_replacements'] >= 1
-    assert processes_of(namespace) == []
+    assert_replaced(wait_until, log, {f'{namespace}/w1': (node, victim, signum)}, injected)
+    assert_ends_with_the_reference(optimizer, output, log, namespace, reference, replaced=1)
 
 
 @pytest.mark.parametrize('faults', FAULTS.values(), ids=FAULTS.keys())
@@ -220,6 +244,25 @@ def test_a_killed_or_hung_worker_is_replaced_and_its_episode_run_again(
                                reference, node, signum) for node, signum in faults]
         for run in started:
             run.result()  # its failed assertion, if any
+
+
+def test_two_workers_failing_at_once_are_both_replaced(
+        processes, tmp_path, wait_until, reference):
+    """w1's pair killed and w2's stopped at the same moment, in generation 1: whichever
+    failure is found first, its replacement starting does not stop the other's being found,
+    and both are replaced."""
+    namespace = '/rel_two_failures'
+    optimizer, output, log = start_faulty_run(processes, tmp_path, wait_until, namespace,
+                                              composed=True)
+    faults = {'w1': signal.SIGKILL, 'w2': signal.SIGSTOP}
+    victims = {worker: worker_process(f'{namespace}/{worker}', 'pair') for worker in faults}
+    assert None not in victims.values(), command_lines()
+    injected = time.time()
+    for worker, signum in faults.items():
+        os.kill(victims[worker], signum)
+    assert_replaced(wait_until, log, {f'{namespace}/{worker}': ('pair', victims[worker], signum)
+                                      for worker, signum in faults.items()}, injected)
+    assert_ends_with_the_reference(optimizer, output, log, namespace, reference, replaced=2)
 
 
 # -- the optimizer killed, interrupted, out of disk ----------------------------------------
