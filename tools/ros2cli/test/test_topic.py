@@ -10,6 +10,7 @@ from cli_runner import LIST_SPIN
 from cli_runner import LOOKUP
 from cli_runner import start_ros2
 import graph_nodes
+import pytest
 from rclpy.qos import QoSDurabilityPolicy
 from rclpy.qos import QoSProfile
 from std_msgs.msg import String
@@ -73,6 +74,16 @@ def test_echo_of_an_unknown_topic(ros2_many):
 def test_echo_with_a_type_waits_and_times_out(ros2):
     result = ros2('topic', 'echo', '/not_published', 'std_msgs/msg/String', '--timeout', '0.5')
     assert (result.returncode, result.stdout) == (0, '')
+
+
+def test_a_command_that_does_not_end_fails_its_test_with_every_thread_stack(ros2):
+    # `ros2` puts the test on the module's domain; nobody publishes this topic, so echo waits
+    process = start_ros2('topic', 'echo', '/not_published', 'std_msgs/msg/String')
+    with pytest.raises(pytest.fail.Exception) as failure:
+        finish(process, timeout=3.0)
+    assert process.returncode == -signal.SIGABRT
+    assert 'did not end in 3 s' in str(failure.value)
+    assert '(most recent call first)' in str(failure.value)  # faulthandler's dump
 
 
 def test_echo_ends_on_sigint_with_ros2cli_exit_code(graph):
