@@ -1,2 +1,2 @@
-"""Episodes: what one depends on (EpisodeSpec), what it gave (Episode and the metrics of SPEC
-3), and the twin that computes them in process."""
+"""Episodes: what one depends on (EpisodeSpec), what it gave (Episode and its metrics of
+SPEC 3), and the twin that computes them in process."""
