@@ -8,8 +8,9 @@
     compare --deployment runs/<pareto run>   plus the deployment section (SPEC 4.1, 5.1)
 
 Every episode runs over ROS on spawned sim + smc workers and is recorded in `<out>/bag`; the
-report (report.md, metrics.csv/json, figures/) is then drawn from that bag. See comparison
-(the run), comparison_bag (what the bag holds), report and figures, studies.
+report (report.md, metrics.csv/json, figures/) is then drawn from that bag. The studies
+package holds the work: comparison (the run), comparison_bag (what the bag holds), report and
+figures.
 """
 
 import argparse
