@@ -120,13 +120,20 @@ def test_a_realtime_sim_latches_its_urdf_and_publishes_the_arm_s_markers(
     node.create_subscription(MarkerArray, 'arm_markers', markers.append, 10)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
+    def stamps():
+        return [m.markers[0].header.stamp.sec * 10**9 + m.markers[0].header.stamp.nanosec
+                for m in markers]
+
     try:
+        # the arm moves: the realtime sim runs, so a later marker is of a later state (the
+        # first ones can all be of t = 0 while a loaded machine has not yet run a step)
         deadline = time.monotonic() + START_TIMEOUT
-        while not (descriptions and len(markers) >= 3):
+        while not (descriptions and len(markers) >= 3 and stamps()[-1] > stamps()[0]):
             assert sim.poll() is None, 'the sim exited'
             assert time.monotonic() < deadline, (
                 f'{len(descriptions)} robot_description and {len(markers)} arm_markers '
-                'messages arrived, waited for 1 and 3')
+                'messages arrived, waited for 1 and for 3 whose last is of a later state '
+                f'than the first (stamps {stamps()[:3]} ... {stamps()[-1:]})')
             executor.spin_once(timeout_sec=0.05)
         assert descriptions[0].data == arm_urdf(PlantParams(m3=7.5))
         last = markers[-1].markers
@@ -134,10 +141,7 @@ def test_a_realtime_sim_latches_its_urdf_and_publishes_the_arm_s_markers(
                                           Marker.SPHERE]
         assert {m.header.frame_id for m in last} == {'world'}
         assert len({(m.ns, m.id) for m in last}) == 4  # each part replaces its last marker
-        # the arm moves: the realtime sim runs, so later markers are of later states
-        stamps = [m.markers[0].header.stamp.sec * 10**9 + m.markers[0].header.stamp.nanosec
-                  for m in markers]
-        assert stamps == sorted(stamps) and stamps[-1] > stamps[0]
+        assert stamps() == sorted(stamps()), f'markers out of order: {stamps()}'
     finally:
         executor.shutdown()
         node.destroy_node()
