@@ -604,8 +604,8 @@ def test_diverging_individuals_cost_the_penalty_and_a_row_of_diverged_csv_and_th
 # -- two runs at once -------------------------------------------------------------------------
 def test_runs_on_two_domains_and_in_two_namespaces_do_not_disturb_each_other(
         processes, tmp_path, reference, spare_domains):
-    """Three runs at once: two on two domains of this session's own, both on /w1 and /w2,
-    and a third on the first domain in a namespace of its own."""
+    """Three runs at once: two on two spare domains reserved for these tests, both on /w1 and
+    /w2, and a third on the first domain in a namespace of its own."""
     first, second = spare_domains(2)
     runs = []
     for name, domain, namespace in (('domain_a', first, None), ('domain_b', second, None),
